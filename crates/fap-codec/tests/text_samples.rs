@@ -1,0 +1,81 @@
+//! The text reader on real files written by Xface, VREng and Greta.
+
+mod common;
+
+use fap_codec::text::{self, Dialect, LineEnding, ParseOptions, TextDecoder};
+
+fn frame_lines(bytes: &[u8]) -> usize {
+    let content = bytes
+        .split(|&b| b == b'\n')
+        .filter(|l| {
+            let t = String::from_utf8_lossy(l);
+            let t = t.trim();
+            !t.is_empty() && !t.starts_with('#')
+        })
+        .count();
+    (content - 1) / 2
+}
+
+#[test]
+fn every_sample_parses_with_the_right_frame_count() {
+    let files = common::sample_files();
+    for path in &files {
+        let bytes = std::fs::read(path).unwrap();
+        let file = text::parse(&bytes, &ParseOptions::default())
+            .unwrap_or_else(|e| panic!("{}:{e}", path.display()));
+        assert_eq!(file.frames.len(), frame_lines(&bytes), "{}", path.display());
+        assert_eq!(file.frames.len() as u64, file.header.declared_frames, "{}", path.display());
+        let player = path.parent().unwrap().file_name().unwrap().to_str().unwrap();
+        let expect = if player == "greta" { Dialect::Greta } else { Dialect::Reference };
+        assert_eq!(file.dialect, expect, "{}", path.display());
+    }
+}
+
+#[test]
+fn xface_files_are_crlf_with_a_windows_path_name() {
+    for path in common::samples_of("xface") {
+        let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
+        assert_eq!(file.line_ending, LineEnding::CrLf);
+        assert!(file.header.name.contains('\\'), "{}", file.header.name);
+        assert_eq!(file.header.fps.to_string(), "25");
+        let first = &file.frames[0];
+        assert_eq!(first.number, 0);
+        assert!(first.mask.contains(3) && !first.mask.contains(1), "open_jaw set, no viseme");
+    }
+}
+
+#[test]
+fn greta_name_keeps_its_space_and_fap1_is_one_integer() {
+    for path in common::samples_of("greta") {
+        let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
+        assert_eq!(file.dialect, Dialect::Greta);
+        if path.to_string_lossy().contains("AU Interpolation") {
+            assert_eq!(file.header.name, "AU Interpolation_2.fap");
+        } else {
+            assert!(file.frames[0].mask.contains(1));
+            assert_eq!(file.frames[0].viseme.select1, 0);
+        }
+    }
+}
+
+#[test]
+fn byte_at_a_time_equals_whole_on_every_sample() {
+    for path in common::sample_files() {
+        let bytes = std::fs::read(&path).unwrap();
+        let whole = text::parse(&bytes, &ParseOptions::default()).unwrap();
+        let mut d = TextDecoder::new(ParseOptions::default());
+        let mut frames = Vec::new();
+        for b in &bytes {
+            d.feed(std::slice::from_ref(b)).unwrap();
+            while let Some(f) = d.next_frame() {
+                frames.push(f);
+            }
+        }
+        d.finish().unwrap();
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+        assert_eq!(frames, whole.frames, "{}", path.display());
+        assert_eq!(d.header(), Some(&whole.header));
+    }
+}
