@@ -10,6 +10,7 @@
 //! - [`model`]: the 68-FAP table, [`Fapu`], visemes and expressions, [`FapFrame`] and [`FapMask`].
 //! - [`text`]: the `.fap` text format in its reference/Xface/VREng and Greta dialects, with a push
 //!   parser that can be fed a socket's chunks.
+//! - [`wire`]: facecast's stream format (key and delta packets, range-coded) and its `.fcs` file.
 //!
 //! ```
 //! use fap_codec::text;
@@ -23,6 +24,7 @@
 
 pub mod model;
 pub mod text;
+pub mod wire;
 
 pub use model::fapu::Fapu;
 pub use model::feature_point::FeaturePoint;
