@@ -23,3 +23,6 @@ pub use decoder::{MAX_PACKET_LEN, WireDecoder, is_key_packet};
 pub use encoder::{WireEncoder, WireOptions};
 pub use error::{WireEncodeError, WireError, WireErrorKind};
 pub use file::{MAGIC, MAX_NAME_LEN, StreamFile, StreamFileDecoder, decode_file, encode_file, put_varint};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,199 @@
+//! Round trips, the worked example of `docs/wire-format.md`, late joiners and hostile packets.
+
+use super::*;
+use crate::{FapFrame, FrameRate};
+
+fn example_frames() -> [FapFrame; 2] {
+    let mut a = FapFrame::default();
+    a.set(3, 120);
+    a.set(6, -40);
+    a.set(7, -40);
+    let mut b = a;
+    b.number = 1;
+    b.time_us = 40_000;
+    b.set(3, 124);
+    b.set(6, -44);
+    b.set(7, -44);
+    [a, b]
+}
+
+const EXAMPLE_KEY: [u8; 15] = [0xfc, 0x07, 0x99, 0xd4, 0xfa, 0x00, 0x00, 0x1b, 0x63, 0x76, 0xa8, 0x47, 0x7d, 0xba, 0xb5];
+const EXAMPLE_DELTA: [u8; 3] = [0x10, 0x8c, 0x72];
+
+#[test]
+fn the_documented_example_decodes_to_its_frames() {
+    let mut d = WireDecoder::new();
+    let [a, b] = example_frames();
+    assert!(is_key_packet(&EXAMPLE_KEY) && !is_key_packet(&EXAMPLE_DELTA));
+    assert_eq!(d.decode(&EXAMPLE_KEY).unwrap(), a);
+    assert_eq!(d.decode(&EXAMPLE_DELTA).unwrap(), b);
+    assert_eq!(d.fps(), Some(FrameRate::per_second(25)));
+}
+
+#[test]
+fn the_encoder_writes_the_documented_example() {
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+    let [a, b] = example_frames();
+    assert_eq!(e.encode(&a).unwrap(), EXAMPLE_KEY);
+    assert_eq!(e.encode(&b).unwrap(), EXAMPLE_DELTA);
+}
+
+fn lcg(seed: &mut u64) -> u32 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*seed >> 33) as u32
+}
+
+/// A smooth random animation with occasional mask changes, visemes and expressions.
+fn random_stream(seed: u64, n: usize) -> Vec<FapFrame> {
+    let mut s = seed;
+    let mut frames = Vec::new();
+    let mut f = FapFrame::default();
+    f.mask = crate::FapMask::from_bits(u128::from(lcg(&mut s)) << 32 | u128::from(lcg(&mut s)) | 0b100);
+    let mut number = 0u32;
+    for _ in 0..n {
+        number += 1 + u32::from(lcg(&mut s) % 10 == 0) * (lcg(&mut s) % 5);
+        f.number = number;
+        f.time_us = u64::from(number) * 40_000 + u64::from(lcg(&mut s) % 3);
+        if lcg(&mut s) % 20 == 0 {
+            f.mask.set((lcg(&mut s) % 68 + 1) as u8, lcg(&mut s) % 2 == 0);
+        }
+        for n in 3..=68u8 {
+            let i = usize::from(n) - 1;
+            let step = (lcg(&mut s) % 41) as i32 - 20;
+            f.values[i] = (f.values[i] + step).clamp(-crate::MAX_FAP_VALUE, crate::MAX_FAP_VALUE);
+        }
+        if lcg(&mut s) % 4 == 0 {
+            f.viseme = crate::Viseme {
+                select1: (lcg(&mut s) % 15) as u8,
+                select2: (lcg(&mut s) % 15) as u8,
+                blend: (lcg(&mut s) % 64) as u8,
+                def: lcg(&mut s) % 2 == 0,
+            };
+            f.expression.intensity1 = (lcg(&mut s) % 64) as u8;
+            f.expression.select1 = (lcg(&mut s) % 7) as u8;
+        }
+        let mut out = f;
+        out.normalize();
+        frames.push(out);
+    }
+    frames
+}
+
+#[test]
+fn random_streams_round_trip_with_and_without_key_intervals() {
+    for seed in 0..20 {
+        let frames = random_stream(seed, 300);
+        for interval in [0, 1, 7, 250] {
+            let opts = WireOptions { quant: 0, key_interval: interval };
+            let bytes = encode_file("t", FrameRate::per_second(25), &frames, opts).unwrap();
+            let back = decode_file(&bytes).unwrap();
+            assert_eq!(back.frames, frames, "seed {seed} interval {interval}");
+        }
+    }
+}
+
+#[test]
+fn quantised_error_is_at_most_half_a_step_and_does_not_drift() {
+    for quant in [1u8, 2, 5, 31] {
+        let frames = random_stream(quant.into(), 500);
+        let opts = WireOptions { quant, key_interval: 0 };
+        let back = decode_file(&encode_file("q", FrameRate::per_second(25), &frames, opts).unwrap()).unwrap();
+        for (a, b) in frames.iter().zip(&back.frames) {
+            assert_eq!(a.mask, b.mask);
+            assert_eq!(a.viseme, b.viseme);
+            for n in a.mask.iter().filter(|&n| n >= 3) {
+                let i = usize::from(n) - 1;
+                let half = i64::from(crate::FAP_TABLE[i].quant_step) * i64::from(quant) / 2;
+                let err = (i64::from(a.values[i]) - i64::from(b.values[i])).abs();
+                assert!(err <= half, "quant {quant} FAP{n}: error {err} > {half}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_late_joiner_waits_for_a_key_packet_then_matches() {
+    let frames = random_stream(7, 100);
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions { quant: 0, key_interval: 30 }).unwrap();
+    let packets: Vec<Vec<u8>> = frames.iter().map(|f| e.encode(f).unwrap()).collect();
+    let mut late = WireDecoder::new();
+    let mut got = 0;
+    for (i, p) in packets.iter().enumerate().skip(10) {
+        match late.decode(p) {
+            Ok(f) => {
+                assert_eq!(f, frames[i]);
+                got += 1;
+            }
+            Err(WireErrorKind::NoKeyFrame) => assert!(i < 30, "packet {i} should have decoded"),
+            Err(e) => panic!("{e:?}"),
+        }
+    }
+    assert_eq!(got, 70);
+    assert_eq!(packets.iter().filter(|p| is_key_packet(p)).count(), 4);
+}
+
+#[test]
+fn requested_key_packets_appear_where_asked() {
+    let frames = random_stream(3, 10);
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions { quant: 0, key_interval: 0 }).unwrap();
+    let mut keys = Vec::new();
+    for (i, f) in frames.iter().enumerate() {
+        if i == 6 {
+            e.request_key();
+        }
+        keys.push(is_key_packet(&e.encode(f).unwrap()));
+    }
+    assert_eq!(keys, [true, false, false, false, false, false, true, false, false, false]);
+}
+
+#[test]
+fn the_encoder_refuses_what_the_format_cannot_hold() {
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+    let mut f = FapFrame::default();
+    f.set(3, crate::MAX_FAP_VALUE + 1);
+    assert!(matches!(e.encode(&f), Err(WireEncodeError::ValueOutOfRange { fap: 3, .. })));
+    f.set(3, 0);
+    e.encode(&f).unwrap();
+    assert!(matches!(e.encode(&f), Err(WireEncodeError::SequenceOrder { .. })));
+    assert!(WireEncoder::new(FrameRate::per_second(25), WireOptions { quant: 32, key_interval: 0 }).is_err());
+}
+
+#[test]
+fn garbage_packets_give_errors_or_frames_never_panics() {
+    let mut s = 99u64;
+    for _ in 0..3000 {
+        let len = (lcg(&mut s) % 64) as usize;
+        let mut p: Vec<u8> = (0..len).map(|_| lcg(&mut s) as u8).collect();
+        if !p.is_empty() {
+            p[0] |= 0xFC; // mostly key packets, so that the body is reached
+        }
+        let mut d = WireDecoder::new();
+        if d.decode(&p).is_ok() {
+            let _ = d.decode(&p[p.len() / 2..]);
+        }
+    }
+}
+
+#[test]
+fn stream_files_decode_the_same_in_any_chunking_and_report_offsets() {
+    let frames = random_stream(11, 50);
+    let bytes = encode_file("chunks", FrameRate::per_second(25), &frames, WireOptions::default()).unwrap();
+    let whole = decode_file(&bytes).unwrap();
+    let mut d = StreamFileDecoder::new();
+    let mut got = Vec::new();
+    for b in &bytes {
+        d.feed(std::slice::from_ref(b)).unwrap();
+        while let Some(f) = d.next_frame() {
+            got.push(f);
+        }
+    }
+    d.finish().unwrap();
+    assert_eq!(got, whole.frames);
+    assert_eq!(d.name(), Some("chunks"));
+    // Cut inside the last packet.
+    let cut = decode_file(&bytes[..bytes.len() - 1]).unwrap_err();
+    assert_eq!(cut.kind, WireErrorKind::UnexpectedEnd);
+    assert_eq!(cut.packet, 49);
+    let bad = decode_file(b"FCX1").unwrap_err();
+    assert_eq!((bad.offset, bad.kind), (0, WireErrorKind::BadMagic));
+}
