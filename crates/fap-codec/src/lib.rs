@@ -26,6 +26,9 @@ pub mod model;
 pub mod text;
 pub mod wire;
 
+#[doc(hidden)]
+pub mod fuzz_checks;
+
 pub use model::fapu::Fapu;
 pub use model::feature_point::FeaturePoint;
 pub use model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};

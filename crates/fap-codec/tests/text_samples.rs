@@ -21,8 +21,7 @@ fn every_sample_parses_with_the_right_frame_count() {
     let files = common::sample_files();
     for path in &files {
         let bytes = std::fs::read(path).unwrap();
-        let file = text::parse(&bytes, &ParseOptions::default())
-            .unwrap_or_else(|e| panic!("{}:{e}", path.display()));
+        let file = text::parse(&bytes, &ParseOptions::default()).unwrap_or_else(|e| panic!("{}:{e}", path.display()));
         assert_eq!(file.frames.len(), frame_lines(&bytes), "{}", path.display());
         assert_eq!(file.frames.len() as u64, file.header.declared_frames, "{}", path.display());
         let player = path.parent().unwrap().file_name().unwrap().to_str().unwrap();

@@ -16,7 +16,8 @@ fn bits_per_frame(file: &text::FapFile, options: WireOptions) -> f64 {
 fn every_sample_round_trips_losslessly() {
     for path in common::sample_files() {
         let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
-        let bytes = wire::encode_file(&file.header.name, file.header.fps, &file.frames, WireOptions::default()).unwrap();
+        let bytes =
+            wire::encode_file(&file.header.name, file.header.fps, &file.frames, WireOptions::default()).unwrap();
         let back = wire::decode_file(&bytes).unwrap();
         assert_eq!(back.frames, file.frames, "{}", path.display());
         assert_eq!(back.name, file.header.name);

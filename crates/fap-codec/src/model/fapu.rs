@@ -42,9 +42,7 @@ impl Fapu {
     /// The units from the neutral face's feature points, as the standard defines them:
     /// IRISD0 = 3.1.y − 3.3.y, ES0 = 3.5.x − 3.6.x, ENS0 = 3.5.y − 9.15.y, MNS0 = 9.15.y − 2.2.y,
     /// MW0 = 8.3.x − 8.4.x. `point` returns a point's `[x, y, z]`, or `None` where the face lacks it.
-    pub fn from_feature_points(
-        point: impl Fn(FeaturePoint) -> Option<[f64; 3]>,
-    ) -> Result<Self, MissingFeaturePoint> {
+    pub fn from_feature_points(point: impl Fn(FeaturePoint) -> Option<[f64; 3]>) -> Result<Self, MissingFeaturePoint> {
         let get = |g, i| {
             let fp = FeaturePoint::new(g, i);
             point(fp).ok_or(MissingFeaturePoint(fp))

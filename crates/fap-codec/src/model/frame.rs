@@ -60,14 +60,21 @@ impl FapMask {
 
     /// The FAP numbers that are set, ascending.
     pub fn iter(self) -> impl Iterator<Item = u8> {
-        let mut rest = self.0;
+        // Two 64-bit halves: cheaper to scan than one u128.
+        let mut low = self.0 as u64;
+        let mut high = (self.0 >> 64) as u64;
         std::iter::from_fn(move || {
-            if rest == 0 {
-                return None;
+            if low != 0 {
+                let n = low.trailing_zeros() as u8;
+                low &= low - 1;
+                Some(n + 1)
+            } else if high != 0 {
+                let n = high.trailing_zeros() as u8;
+                high &= high - 1;
+                Some(n + 65)
+            } else {
+                None
             }
-            let n = rest.trailing_zeros() as u8;
-            rest &= rest - 1;
-            Some(n + 1)
         })
     }
 

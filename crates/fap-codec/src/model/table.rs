@@ -1045,18 +1045,8 @@ pub fn fap_info(number: u8) -> Option<&'static FapInfo> {
 }
 
 /// The FAP numbers of each of the 10 groups, as `first..=last`.
-pub const FAP_GROUPS: [(u8, u8); 10] = [
-    (1, 2),
-    (3, 18),
-    (19, 30),
-    (31, 38),
-    (39, 42),
-    (43, 47),
-    (48, 50),
-    (51, 60),
-    (61, 64),
-    (65, 68),
-];
+pub const FAP_GROUPS: [(u8, u8); 10] =
+    [(1, 2), (3, 18), (19, 30), (31, 38), (39, 42), (43, 47), (48, 50), (51, 60), (61, 64), (65, 68)];
 
 #[cfg(test)]
 mod tests {
@@ -1102,10 +1092,8 @@ mod tests {
             assert_eq!(cols[3], dir, "U/B of FAP{}", info.number);
             assert_eq!(cols[4], info.positive_motion.unwrap_or("na"));
             assert_eq!(cols[5].parse::<u8>().unwrap(), info.group);
-            let fdp: Vec<FeaturePoint> = cols[6]
-                .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-                .filter_map(FeaturePoint::parse)
-                .collect();
+            let fdp: Vec<FeaturePoint> =
+                cols[6].split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(FeaturePoint::parse).collect();
             assert_eq!(fdp, info.feature_points, "feature points of FAP{}", info.number);
             assert_eq!(cols[6].contains('*'), info.feature_points_unverified);
             assert_eq!(cols[7].parse::<u16>().unwrap(), info.quant_step);

@@ -202,9 +202,13 @@ impl TextDecoder {
             ));
         }
         let version = all[0];
-        if std::str::from_utf8(version.text).ok().and_then(|s| s.parse::<f64>().ok()).is_none_or(|v| !v.is_finite())
-        {
-            return Err(TextError::unexpected(line, version.column, "a version number such as 2.1", quote(version.text)));
+        if std::str::from_utf8(version.text).ok().and_then(|s| s.parse::<f64>().ok()).is_none_or(|v| !v.is_finite()) {
+            return Err(TextError::unexpected(
+                line,
+                version.column,
+                "a version number such as 2.1",
+                quote(version.text),
+            ));
         }
         let fps_tok = all[all.len() - 2];
         let count_tok = all[all.len() - 1];
@@ -244,7 +248,12 @@ impl TextDecoder {
             };
             if count > 69 || self.dialect.is_some_and(|d| count > d.mask_len()) {
                 let n = self.dialect.map_or(69, Dialect::mask_len);
-                return Err(TextError::unexpected(line, tok.column, format!("end of a {n}-entry mask line"), quote(tok.text)));
+                return Err(TextError::unexpected(
+                    line,
+                    tok.column,
+                    format!("end of a {n}-entry mask line"),
+                    quote(tok.text),
+                ));
             }
             if count == 69 {
                 if bit {
@@ -281,7 +290,12 @@ impl TextDecoder {
         let dialect = self.dialect.unwrap_or(Dialect::Reference);
         let number_tok = tokens.next().expect("a non-blank line has a token");
         let number = parse_unsigned(number_tok.text).and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
-            TextError::unexpected(line, number_tok.column, "a frame number (a whole number below 2^32)", quote(number_tok.text))
+            TextError::unexpected(
+                line,
+                number_tok.column,
+                "a frame number (a whole number below 2^32)",
+                quote(number_tok.text),
+            )
         })?;
         if let Some(last) = self.last_number {
             if number <= last {
@@ -306,19 +320,69 @@ impl TextDecoder {
         for n in mask.iter() {
             match (n, dialect) {
                 (1, Dialect::Reference) => {
-                    let s1 = small_field(next_token("viseme_select1 of FAP1", &mut tokens, &mut end_col, line)?, "viseme_select1", MAX_VISEME, line)?;
-                    let s2 = small_field(next_token("viseme_select2 of FAP1", &mut tokens, &mut end_col, line)?, "viseme_select2", MAX_VISEME, line)?;
-                    let blend = small_field(next_token("viseme_blend of FAP1", &mut tokens, &mut end_col, line)?, "viseme_blend", MAX_INTENSITY, line)?;
-                    let def = small_field(next_token("viseme_def of FAP1", &mut tokens, &mut end_col, line)?, "viseme_def", 1, line)?;
+                    let s1 = small_field(
+                        next_token("viseme_select1 of FAP1", &mut tokens, &mut end_col, line)?,
+                        "viseme_select1",
+                        MAX_VISEME,
+                        line,
+                    )?;
+                    let s2 = small_field(
+                        next_token("viseme_select2 of FAP1", &mut tokens, &mut end_col, line)?,
+                        "viseme_select2",
+                        MAX_VISEME,
+                        line,
+                    )?;
+                    let blend = small_field(
+                        next_token("viseme_blend of FAP1", &mut tokens, &mut end_col, line)?,
+                        "viseme_blend",
+                        MAX_INTENSITY,
+                        line,
+                    )?;
+                    let def = small_field(
+                        next_token("viseme_def of FAP1", &mut tokens, &mut end_col, line)?,
+                        "viseme_def",
+                        1,
+                        line,
+                    )?;
                     frame.viseme = Viseme { select1: s1, select2: s2, blend, def: def == 1 };
                 }
                 (2, Dialect::Reference) => {
-                    let s1 = small_field(next_token("expression_select1 of FAP2", &mut tokens, &mut end_col, line)?, "expression_select1", MAX_EXPRESSION, line)?;
-                    let i1 = small_field(next_token("expression_intensity1 of FAP2", &mut tokens, &mut end_col, line)?, "expression_intensity1", MAX_INTENSITY, line)?;
-                    let s2 = small_field(next_token("expression_select2 of FAP2", &mut tokens, &mut end_col, line)?, "expression_select2", MAX_EXPRESSION, line)?;
-                    let i2 = small_field(next_token("expression_intensity2 of FAP2", &mut tokens, &mut end_col, line)?, "expression_intensity2", MAX_INTENSITY, line)?;
-                    let init = small_field(next_token("init_face of FAP2", &mut tokens, &mut end_col, line)?, "init_face", 1, line)?;
-                    let def = small_field(next_token("expression_def of FAP2", &mut tokens, &mut end_col, line)?, "expression_def", 1, line)?;
+                    let s1 = small_field(
+                        next_token("expression_select1 of FAP2", &mut tokens, &mut end_col, line)?,
+                        "expression_select1",
+                        MAX_EXPRESSION,
+                        line,
+                    )?;
+                    let i1 = small_field(
+                        next_token("expression_intensity1 of FAP2", &mut tokens, &mut end_col, line)?,
+                        "expression_intensity1",
+                        MAX_INTENSITY,
+                        line,
+                    )?;
+                    let s2 = small_field(
+                        next_token("expression_select2 of FAP2", &mut tokens, &mut end_col, line)?,
+                        "expression_select2",
+                        MAX_EXPRESSION,
+                        line,
+                    )?;
+                    let i2 = small_field(
+                        next_token("expression_intensity2 of FAP2", &mut tokens, &mut end_col, line)?,
+                        "expression_intensity2",
+                        MAX_INTENSITY,
+                        line,
+                    )?;
+                    let init = small_field(
+                        next_token("init_face of FAP2", &mut tokens, &mut end_col, line)?,
+                        "init_face",
+                        1,
+                        line,
+                    )?;
+                    let def = small_field(
+                        next_token("expression_def of FAP2", &mut tokens, &mut end_col, line)?,
+                        "expression_def",
+                        1,
+                        line,
+                    )?;
                     frame.expression = Expression {
                         select1: s1,
                         intensity1: i1,
@@ -329,11 +393,21 @@ impl TextDecoder {
                     };
                 }
                 (1, Dialect::Greta) => {
-                    let v = small_field(next_token("the viseme of FAP1", &mut tokens, &mut end_col, line)?, "a viseme", MAX_VISEME, line)?;
+                    let v = small_field(
+                        next_token("the viseme of FAP1", &mut tokens, &mut end_col, line)?,
+                        "a viseme",
+                        MAX_VISEME,
+                        line,
+                    )?;
                     frame.viseme = Viseme::greta(v);
                 }
                 (2, Dialect::Greta) => {
-                    let v = small_field(next_token("the expression of FAP2", &mut tokens, &mut end_col, line)?, "an expression", MAX_EXPRESSION, line)?;
+                    let v = small_field(
+                        next_token("the expression of FAP2", &mut tokens, &mut end_col, line)?,
+                        "an expression",
+                        MAX_EXPRESSION,
+                        line,
+                    )?;
                     frame.expression = Expression::greta(v);
                 }
                 _ => {

@@ -40,7 +40,12 @@ fn get_varint(data: &[u8]) -> Result<Option<(u64, usize)>, ()> {
 }
 
 /// Encodes frames into a whole stream file.
-pub fn encode_file(name: &str, fps: FrameRate, frames: &[FapFrame], options: WireOptions) -> Result<Vec<u8>, WireEncodeError> {
+pub fn encode_file(
+    name: &str,
+    fps: FrameRate,
+    frames: &[FapFrame],
+    options: WireOptions,
+) -> Result<Vec<u8>, WireEncodeError> {
     let mut enc = WireEncoder::new(fps, options)?;
     let mut out = Vec::with_capacity(16 + frames.len() * 24);
     out.extend_from_slice(MAGIC);
@@ -213,7 +218,10 @@ impl StreamFileDecoder {
             return Err(e.clone());
         }
         if self.name.is_none() {
-            return Err(self.fail(self.base + self.buf.len() as u64, if self.buf.len() < 4 { WireErrorKind::BadMagic } else { WireErrorKind::UnexpectedEnd }));
+            return Err(self.fail(
+                self.base + self.buf.len() as u64,
+                if self.buf.len() < 4 { WireErrorKind::BadMagic } else { WireErrorKind::UnexpectedEnd },
+            ));
         }
         if !self.buf.is_empty() {
             return Err(self.fail(self.base, WireErrorKind::UnexpectedEnd));

@@ -6,53 +6,47 @@
 use crate::model::table::FAP_COUNT;
 
 /// The FAPs each FAP may be predicted from: earlier FAP numbers that real animations move together
-/// with it. In Xface recordings left and right, and inner and outer lip values, are mostly equal.
-pub(crate) const fn references(fap: u8) -> &'static [u8] {
-    match fap {
-        // Right from left.
-        7 => &[6],
-        9 => &[8],
-        11 => &[10],
-        13 => &[12],
-        20 => &[19],
-        22 => &[21],
-        24 => &[23],
-        26 => &[25],
-        28 => &[27],
-        30 => &[29],
-        32 => &[31],
-        34 => &[33],
-        36 => &[35],
-        38 => &[37],
-        40 => &[39],
-        42 => &[41],
-        62 => &[61],
-        66 => &[65],
-        68 => &[67],
-        // Inner lip midpoints from the inner lip middle.
-        8 => &[4],
-        10 => &[5],
-        // Outer lip from inner lip, and right from left on the outer lip.
-        51 => &[4],
-        52 => &[5],
-        53 => &[6],
-        54 => &[53, 7],
-        55 => &[8, 51],
-        56 => &[55, 9],
-        57 => &[10, 52],
-        58 => &[57, 11],
-        59 => &[12],
-        60 => &[59, 13],
-        _ => &[],
+/// with it (0 = none). In Xface recordings left and right, and inner and outer lip values, are mostly
+/// equal. Indexed by FAP number.
+static REFERENCES: [[u8; 2]; FAP_COUNT + 1] = {
+    let mut t = [[0u8; 2]; FAP_COUNT + 1];
+    // Right from left.
+    let pairs: [u8; 19] = [7, 9, 11, 13, 20, 22, 24, 26, 28, 30, 32, 34, 36, 38, 40, 42, 62, 66, 68];
+    let mut k = 0;
+    while k < pairs.len() {
+        t[pairs[k] as usize] = [pairs[k] - 1, 0];
+        k += 1;
     }
+    // Inner lip midpoints from the inner lip middle.
+    t[8] = [4, 0];
+    t[10] = [5, 0];
+    // Outer lip from inner lip, and from its outer neighbour.
+    t[51] = [4, 0];
+    t[52] = [5, 0];
+    t[53] = [6, 0];
+    t[54] = [53, 7];
+    t[55] = [8, 51];
+    t[56] = [55, 9];
+    t[57] = [10, 52];
+    t[58] = [57, 11];
+    t[59] = [12, 0];
+    t[60] = [59, 13];
+    t
+};
+
+/// The references of `fap` (up to two, 0 = none).
+#[inline]
+pub(crate) fn references(fap: u8) -> [u8; 2] {
+    REFERENCES[usize::from(fap)]
 }
 
 /// Candidates: own previous value, own linear extrapolation, then per reference its change added to
-/// our previous value, and its value itself.
-pub(crate) const MAX_CANDIDATES: usize = 6;
+/// our previous value. (Copying a reference's value outright was tried: on the Xface samples it saved
+/// 0.1 bit per frame and cost a third of the predictor's time.)
+pub(crate) const MAX_CANDIDATES: usize = 4;
 
 /// Scores start with a preference: a reference's change first, then our own previous value.
-const INITIAL_SCORES: [u32; MAX_CANDIDATES] = [2, 3, 0, 1, 0, 1];
+const INITIAL_SCORES: [u32; MAX_CANDIDATES] = [2, 3, 0, 0];
 
 /// The value history and predictor scores of every FAP.
 #[derive(Clone, Debug)]
@@ -77,39 +71,66 @@ impl Default for Predictor {
     }
 }
 
-/// The candidate predictions for one FAP in this frame; unavailable ones are `None`.
-pub(crate) type Candidates = [Option<i64>; MAX_CANDIDATES];
+/// The candidate predictions for one FAP in this frame. Values stay within ±2^22, since every
+/// reconstructed value is within ±2^20.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Candidates {
+    values: [i32; MAX_CANDIDATES],
+    /// Bit k set: candidate k is available.
+    available: u8,
+    /// The first reference that is in this frame, or 0.
+    pub first_reference: u8,
+}
+
+impl Candidates {
+    /// Candidate `k`'s prediction (0 for an unavailable one).
+    #[inline]
+    pub fn get(&self, k: usize) -> i64 {
+        i64::from(self.values[k])
+    }
+}
 
 impl Predictor {
-    /// The candidates for FAP `fap` given which FAPs this frame has already coded (`coded` holds
-    /// the mask bits of FAPs below `fap` that are in this frame).
-    #[inline]
-    pub fn candidates(&self, fap: u8, in_frame: impl Fn(u8) -> bool) -> Candidates {
-        let i = usize::from(fap) - 1;
-        let last = i64::from(self.last[i]);
-        let before = i64::from(self.before_last[i]);
-        let mut c: Candidates = [None; MAX_CANDIDATES];
-        c[0] = Some(last);
-        c[1] = Some(2 * last - before);
-        for (k, &r) in references(fap).iter().enumerate() {
-            if in_frame(r) {
-                let j = usize::from(r) - 1;
-                let cur = i64::from(self.current[j]);
-                c[2 + 2 * k] = Some(last + cur - i64::from(self.last[j]));
-                c[3 + 2 * k] = Some(cur);
-            }
-        }
-        c
+    /// Back to the state after a key packet, in place.
+    pub fn reset(&mut self) {
+        self.last = [0; FAP_COUNT];
+        self.before_last = [0; FAP_COUNT];
+        self.current = [0; FAP_COUNT];
+        self.scores = [INITIAL_SCORES; FAP_COUNT];
     }
 
-    /// The index of the best-scoring available candidate.
+    /// Fills `c` with the candidates for FAP `fap`; `in_frame(r)` says whether reference `r` is
+    /// already coded in this frame. (Filled in place: building the struct and copying it out defeats
+    /// store forwarding on the hot path.)
+    #[inline]
+    pub fn candidates(&self, fap: u8, in_frame: impl Fn(u8) -> bool, c: &mut Candidates) {
+        let i = usize::from(fap) - 1;
+        let last = self.last[i];
+        c.values = [last, 2 * last - self.before_last[i], 0, 0];
+        c.available = 0b11;
+        c.first_reference = 0;
+        for (k, &r) in references(fap).iter().enumerate() {
+            if r != 0 && in_frame(r) {
+                let j = usize::from(r) - 1;
+                c.values[2 + k] = last + self.current[j] - self.last[j];
+                c.available |= 1 << (2 + k);
+                if c.first_reference == 0 {
+                    c.first_reference = r;
+                }
+            }
+        }
+    }
+
+    /// The index of the best-scoring available candidate (the first on ties).
     #[inline]
     pub fn choose(&self, fap: u8, candidates: &Candidates) -> usize {
         let scores = &self.scores[usize::from(fap) - 1];
         let mut best = 0;
-        for k in 1..MAX_CANDIDATES {
-            if candidates[k].is_some() && scores[k] < scores[best] {
+        let mut best_score = scores[0];
+        for (k, &score) in scores.iter().enumerate().skip(1) {
+            if (candidates.available >> k) & 1 == 1 && score < best_score {
                 best = k;
+                best_score = score;
             }
         }
         best
@@ -117,27 +138,29 @@ impl Predictor {
 
     /// Records FAP `fap`'s reconstructed value and charges every candidate its miss, in steps of `q`.
     #[inline]
-    pub fn record(&mut self, fap: u8, candidates: &Candidates, value: i32, q: i64) {
+    pub fn record(&mut self, fap: u8, candidates: &Candidates, value: i32, q: u32) {
         let i = usize::from(fap) - 1;
         self.current[i] = value;
         let scores = &mut self.scores[i];
-        for (k, cand) in candidates.iter().enumerate() {
-            if let Some(p) = cand {
-                let miss = (i64::from(value) - p).unsigned_abs() / q as u64;
-                let cost = if miss == 0 { 0 } else { 2 + 2 * (64 - miss.leading_zeros()) };
-                scores[k] = scores[k] - (scores[k] >> 2) + cost * 16;
+        for (k, score) in scores.iter_mut().enumerate() {
+            if (candidates.available >> k) & 1 == 1 {
+                let mut miss = value.abs_diff(candidates.values[k]);
+                if q != 1 {
+                    miss /= q;
+                }
+                let cost = if miss == 0 { 0 } else { 2 + 2 * (32 - miss.leading_zeros()) };
+                *score = *score - (*score >> 2) + cost * 16;
             }
         }
     }
 
-    /// Ends a frame: FAPs in `in_frame` move their history on, the others keep theirs.
-    pub fn end_frame(&mut self, in_frame: impl Fn(u8) -> bool) {
-        for n in 3..=FAP_COUNT as u8 {
-            if in_frame(n) {
-                let i = usize::from(n) - 1;
-                self.before_last[i] = self.last[i];
-                self.last[i] = self.current[i];
-            }
+    /// Ends a frame: the low-level FAPs in `mask` move their history on, the others keep theirs.
+    #[inline]
+    pub fn end_frame(&mut self, mask: crate::FapMask) {
+        for n in mask.iter() {
+            let i = usize::from(n) - 1;
+            self.before_last[i] = self.last[i];
+            self.last[i] = self.current[i];
         }
     }
 }

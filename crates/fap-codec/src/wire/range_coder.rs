@@ -233,8 +233,7 @@ mod tests {
             let mut seed = trial;
             let n = (lcg(&mut seed) % 2000) as usize;
             let skew = lcg(&mut seed) % 100;
-            let bits: Vec<(bool, u32)> =
-                (0..n).map(|_| (lcg(&mut seed) % 100 < skew, lcg(&mut seed) % 1024)).collect();
+            let bits: Vec<(bool, u32)> = (0..n).map(|_| (lcg(&mut seed) % 100 < skew, lcg(&mut seed) % 1024)).collect();
             let mut enc = RangeEncoder::new();
             let mut ctx = [Prob::new(); 4];
             for (i, &(b, d)) in bits.iter().enumerate() {

@@ -2,7 +2,7 @@
 
 use super::coder::{BitCoder, EgContexts, SignedContexts, TooLong, code_nonzero, code_signed, code_unsigned};
 use super::error::{WireError, WireErrorKind};
-use super::predictor::Predictor;
+use super::predictor::{Candidates, Predictor};
 use super::range_coder::Prob;
 use crate::model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
 use crate::model::high_level::{Expression, MAX_EXPRESSION, MAX_INTENSITY, MAX_VISEME, Viseme};
@@ -29,6 +29,22 @@ pub(crate) struct Contexts {
     value_zero: [[Prob; 6]; FAP_COUNT],
     value_sign: [Prob; FAP_COUNT],
     value_magnitude: [EgContexts; FAP_COUNT],
+}
+
+impl Contexts {
+    fn reset(&mut self) {
+        self.seq = SignedContexts::default();
+        self.time = SignedContexts::default();
+        self.mask_changed = Prob::new();
+        self.group_toggled = [Prob::new(); 10];
+        self.toggle = [Prob::new(); 10];
+        self.high_level_same = [Prob::new(); 2];
+        self.high_level_field = [EgContexts::default(); 7];
+        self.def = [Prob::new(); 3];
+        self.value_zero.fill([Prob::new(); 6]);
+        self.value_sign.fill(Prob::new());
+        self.value_magnitude.fill(EgContexts::default());
+    }
 }
 
 impl Default for Contexts {
@@ -92,9 +108,18 @@ impl Default for StreamState {
 
 impl StreamState {
     fn reset(&mut self, key: KeyParams, seq: u32, time: u64) {
-        let ctx = std::mem::take(&mut self.ctx);
-        *self = StreamState { have_key: true, key, key_seq: seq, key_time: time, prev_seq: seq, ctx, ..Default::default() };
-        *self.ctx = Contexts::default();
+        // Field by field and in place: the contexts are 15 KB, too big to rebuild and copy per key.
+        self.have_key = true;
+        self.key = key;
+        self.key_seq = seq;
+        self.key_time = time;
+        self.prev_seq = seq;
+        self.mask = FapMask::EMPTY;
+        self.viseme = Viseme::default();
+        self.expression = Expression::default();
+        self.last_residual_zero = [true; FAP_COUNT];
+        self.predictor.reset();
+        self.ctx.reset();
     }
 
     /// The time a frame `seq` would have if it kept to the key packet's frame rate.
@@ -221,7 +246,13 @@ fn code_mask<C: BitCoder>(c: &mut C, st: &mut StreamState, new: FapMask) -> FapM
     FapMask::from_bits(old.bits() ^ found)
 }
 
-fn field<C: BitCoder>(c: &mut C, ctx: &mut EgContexts, v: u8, max: u8, name: &'static str) -> Result<u8, WireErrorKind> {
+fn field<C: BitCoder>(
+    c: &mut C,
+    ctx: &mut EgContexts,
+    v: u8,
+    max: u8,
+    name: &'static str,
+) -> Result<u8, WireErrorKind> {
     // max_len: bit length of max + 1, so a value can never exceed what the length allows by much.
     let max_len = 8 - (max + 1).leading_zeros();
     let got = code_unsigned(c, ctx, u64::from(v), max_len).map_err(too_long)?;
@@ -288,17 +319,18 @@ fn code_values<C: BitCoder>(
     let mut residual_zero = [true; FAP_COUNT];
     // FAP1 and FAP2 are not low-level values.
     let low_level = FapMask::from_bits(mask.bits() & !0b11);
+    let mut cands = Candidates::default();
     for n in low_level.iter() {
         let i = usize::from(n) - 1;
-        let cands = st.predictor.candidates(n, |r| r < n && mask.contains(r));
+        st.predictor.candidates(n, |r| r < n && mask.contains(r), &mut cands);
         let k = st.predictor.choose(n, &cands);
-        let pred = cands[k].unwrap_or(0);
+        let pred = cands.get(k);
         let q = step(n, quant);
         let r = if C::ENCODING { round_div(i64::from(input.values[i]) - pred, q) } else { 0 };
-        let ref_state = super::predictor::references(n)
-            .iter()
-            .find(|&&r| r < n && mask.contains(r))
-            .map_or(0, |&r| 1 + usize::from(!residual_zero[usize::from(r) - 1]));
+        let ref_state = match cands.first_reference {
+            0 => 0,
+            r => 1 + usize::from(!residual_zero[usize::from(r) - 1]),
+        };
         let zctx = usize::from(!st.last_residual_zero[i]) * 3 + ref_state;
         let ctx = &mut *st.ctx;
         let r = if c.bit(&mut ctx.value_zero[i][zctx], r != 0) {
@@ -306,16 +338,20 @@ fn code_values<C: BitCoder>(
         } else {
             0
         };
-        let recon = i128::from(pred) + i128::from(r) * i128::from(q);
-        if recon.unsigned_abs() > (MAX_FAP_VALUE as u128) + q as u128 {
+        // Residuals of real values stay below 2^23 steps; anything larger is a corrupt packet.
+        if r.unsigned_abs() > 1 << 23 {
+            return Err(WireError::invalid("a FAP residual below 2^23 steps", format!("{r} for FAP{n}")));
+        }
+        let recon = pred + r * q;
+        if recon.unsigned_abs() > MAX_FAP_VALUE as u64 + q as u64 {
             return Err(WireError::invalid("a FAP value within ±2^20", format!("{recon} for FAP{n}")));
         }
-        let recon = (recon as i64).clamp(-i64::from(MAX_FAP_VALUE), i64::from(MAX_FAP_VALUE)) as i32;
+        let recon = recon.clamp(-i64::from(MAX_FAP_VALUE), i64::from(MAX_FAP_VALUE)) as i32;
         residual_zero[i] = r == 0;
-        st.predictor.record(n, &cands, recon, q);
+        st.predictor.record(n, &cands, recon, q as u32);
         out.values[i] = recon;
     }
-    st.predictor.end_frame(|n| low_level.contains(n));
+    st.predictor.end_frame(low_level);
     for n in low_level.iter() {
         let i = usize::from(n) - 1;
         st.last_residual_zero[i] = residual_zero[i];

@@ -1,0 +1,154 @@
+//! The properties the fuzz targets check, kept in the library so that `fuzz/` and the corpus replay
+//! test (`tests/fuzz_corpus.rs`) run exactly the same code. Each function takes arbitrary bytes and
+//! panics only when a property is broken — which is a bug in this crate.
+
+use crate::text::{self, ParseOptions, TextDecoder, WriteOptions};
+use crate::wire::{self, StreamFileDecoder, WireOptions};
+use crate::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
+
+/// Splits `data` into chunks whose sizes come from `sizes` (cycled), for chunking checks.
+fn chunks<'a>(data: &'a [u8], sizes: &[u8]) -> Vec<&'a [u8]> {
+    let mut out = Vec::new();
+    let mut rest = data;
+    let mut i = 0;
+    while !rest.is_empty() {
+        let n = if sizes.is_empty() { 1 } else { usize::from(sizes[i % sizes.len()]) % 17 + 1 }.min(rest.len());
+        out.push(&rest[..n]);
+        rest = &rest[n..];
+        i += 1;
+    }
+    out
+}
+
+/// Text: whatever parses writes back (reference dialect) to text that parses to the same frames.
+pub fn text_round_trip(data: &[u8]) {
+    let Ok(file) = text::parse(data, &ParseOptions::default()) else { return };
+    let written = text::write(&file.header, &file.frames, &WriteOptions::default()).expect("parsed frames write");
+    let again = text::parse(written.as_bytes(), &ParseOptions::default()).expect("written text parses");
+    assert_eq!(again.frames, file.frames);
+}
+
+/// Text: feeding in chunks gives the same frames and the same error as feeding whole.
+pub fn text_chunking(data: &[u8]) {
+    let (sizes, data) = data.split_at(data.len().min(4));
+    let whole = text::parse(data, &ParseOptions::default());
+    let mut d = TextDecoder::new(ParseOptions::default());
+    let mut frames = Vec::new();
+    let mut result = Ok(());
+    for c in chunks(data, sizes) {
+        result = d.feed(c);
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+        if result.is_err() {
+            break;
+        }
+    }
+    if result.is_ok() {
+        result = d.finish();
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+    }
+    match (whole, result) {
+        (Ok(file), Ok(())) => assert_eq!(file.frames, frames),
+        (Err(a), Err(b)) => assert_eq!(a, b),
+        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
+    }
+}
+
+/// Frames built from arbitrary bytes: increasing numbers, any mask, values within range.
+pub fn frames_from_bytes(data: &[u8]) -> Vec<FapFrame> {
+    let mut frames = Vec::new();
+    let mut number = 0u32;
+    let mut prev = FapFrame::default();
+    for chunk in data.chunks(12) {
+        let mut f = prev;
+        let b = |i: usize| chunk.get(i).copied().unwrap_or(0);
+        number = number.saturating_add(1 + u32::from(b(0) >> 6));
+        f.number = number;
+        f.time_us = u64::from(number) * 40_000 + u64::from(b(1) & 3);
+        if b(1) & 0x80 != 0 {
+            f.mask = FapMask::from_bits(
+                u128::from(u32::from_le_bytes([b(2), b(3), b(4), b(5)])) << 36
+                    | u128::from(b(6)) << 2
+                    | u128::from(b(7) & 3),
+            );
+        }
+        for (k, n) in f.mask.iter().filter(|&n| n >= 3).enumerate() {
+            let i = usize::from(n) - 1;
+            let delta = i32::from(b(8 + k % 4) as i8) * if b(1) & 0x40 != 0 { 4096 } else { 1 };
+            f.values[i] = f.values[i].saturating_add(delta).clamp(-MAX_FAP_VALUE, MAX_FAP_VALUE);
+        }
+        f.viseme = crate::Viseme { select1: b(9) % 15, select2: b(10) % 15, blend: b(11) % 64, def: b(9) & 0x80 != 0 };
+        f.expression = crate::Expression {
+            select1: b(10) % 7,
+            intensity1: b(8) % 64,
+            select2: b(11) % 7,
+            intensity2: b(9) % 64,
+            init_face: b(8) & 0x80 != 0,
+            def: b(11) & 0x80 != 0,
+        };
+        f.normalize();
+        frames.push(f);
+        prev = f;
+    }
+    frames
+}
+
+/// Stream format: frames made from the bytes survive encode/decode (lossless exactly; quantised
+/// within half a step); and any stream file that decodes re-encodes to the same frames.
+pub fn wire_round_trip(data: &[u8]) {
+    if let Ok(file) = wire::decode_file(data) {
+        let again = wire::encode_file(&file.name, file.fps, &file.frames, WireOptions::default())
+            .expect("decoded frames encode");
+        assert_eq!(wire::decode_file(&again).expect("re-encoded file decodes").frames, file.frames);
+    }
+    let frames = frames_from_bytes(data);
+    let quant = data.first().map_or(0, |b| if b & 1 == 1 { b % 8 } else { 0 });
+    let opts = WireOptions { quant, key_interval: data.get(1).map_or(0, |&b| u32::from(b % 40)) };
+    let bytes = wire::encode_file("fuzz", FrameRate::per_second(25), &frames, opts).expect("valid frames encode");
+    let back = wire::decode_file(&bytes).expect("encoded file decodes");
+    assert_eq!(back.frames.len(), frames.len());
+    for (a, b) in frames.iter().zip(&back.frames) {
+        if quant == 0 {
+            assert_eq!(a, b);
+        } else {
+            assert_eq!(
+                (a.number, a.time_us, a.mask, a.viseme, a.expression),
+                (b.number, b.time_us, b.mask, b.viseme, b.expression)
+            );
+            for n in a.mask.iter().filter(|&n| n >= 3) {
+                let i = usize::from(n) - 1;
+                let half = i64::from(crate::FAP_TABLE[i].quant_step) * i64::from(quant) / 2;
+                assert!((i64::from(a.values[i]) - i64::from(b.values[i])).abs() <= half);
+            }
+        }
+    }
+}
+
+/// Stream files: chunked feeding gives the same frames and error as whole.
+pub fn wire_chunking(data: &[u8]) {
+    let (sizes, data) = data.split_at(data.len().min(4));
+    let whole = wire::decode_file(data);
+    let mut d = StreamFileDecoder::new();
+    let mut frames = Vec::new();
+    let mut result = Ok(());
+    for c in chunks(data, sizes) {
+        result = d.feed(c);
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+        if result.is_err() {
+            break;
+        }
+    }
+    if result.is_ok() {
+        result = d.finish();
+    }
+    match (whole, result) {
+        (Ok(file), Ok(())) => assert_eq!(file.frames, frames),
+        (Err(a), Err(b)) => assert_eq!(a, b),
+        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
+    }
+}

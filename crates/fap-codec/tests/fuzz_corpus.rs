@@ -1,0 +1,41 @@
+//! Replays the committed fuzz corpus (`fuzz/corpus/<target>/`) through the same checks the fuzz
+//! targets run, so every case a fuzzer once found stays fixed.
+
+use std::path::PathBuf;
+
+use fap_codec::fuzz_checks;
+
+fn replay(target: &str, check: fn(&[u8])) {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/corpus")).join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "{} holds no corpus", dir.display());
+    for f in files {
+        let data = std::fs::read(&f).unwrap();
+        let result = std::panic::catch_unwind(|| check(&data));
+        assert!(result.is_ok(), "corpus case {} broke a property", f.display());
+    }
+}
+
+#[test]
+fn text_round_trip_corpus() {
+    replay("text_round_trip", fuzz_checks::text_round_trip);
+}
+
+#[test]
+fn text_chunking_corpus() {
+    replay("text_chunking", fuzz_checks::text_chunking);
+}
+
+#[test]
+fn wire_round_trip_corpus() {
+    replay("wire_round_trip", fuzz_checks::wire_round_trip);
+}
+
+#[test]
+fn wire_chunking_corpus() {
+    replay("wire_chunking", fuzz_checks::wire_chunking);
+}
