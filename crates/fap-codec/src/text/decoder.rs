@@ -411,8 +411,16 @@ impl TextDecoder {
                     frame.expression = Expression::greta(v);
                 }
                 _ => {
-                    let what = format!("the value of FAP{n}");
-                    let tok = next_token(&what, &mut tokens, &mut end_col, line)?;
+                    let tok = match tokens.next() {
+                        Some(t) => {
+                            end_col = t.end_column();
+                            t
+                        }
+                        None => {
+                            let what = format!("the value of FAP{n}");
+                            return Err(TextError::unexpected(line, end_col, what, "end of line"));
+                        }
+                    };
                     let (value, rounded) = parse_value(tok.text).ok_or_else(|| {
                         TextError::unexpected(
                             line,

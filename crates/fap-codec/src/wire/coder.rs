@@ -58,7 +58,7 @@ impl Default for EgContexts {
     }
 }
 
-/// Codes `v` ≥ 0 below 2^63 (`max_len` bounds the bit length of `v + 1` on decoding).
+/// Codes `v` ≥ 0 below 2^63 (`max_len` ≤ 64 bounds the bit length of `v + 1` on decoding).
 #[inline]
 pub(crate) fn code_unsigned<C: BitCoder>(
     c: &mut C,
@@ -70,10 +70,7 @@ pub(crate) fn code_unsigned<C: BitCoder>(
     let len = if C::ENCODING { 64 - x.leading_zeros() } else { 0 };
     // Unary bit length: len - 1 ones then a zero (no terminator at max_len).
     let mut n = 1u32;
-    loop {
-        if n >= max_len {
-            break;
-        }
+    while n < max_len {
         let slot = (n as usize - 1).min(23);
         if !c.bit(&mut ctx.len[slot], n < len) {
             break;
@@ -86,19 +83,18 @@ pub(crate) fn code_unsigned<C: BitCoder>(
     if n == 1 {
         return Ok(0);
     }
-    // Mantissa: n - 1 bits below the leading one.
-    let mut m: u64 = 1;
-    let rest = n - 1;
-    let top = (x >> (rest - 1)) & 1 == 1;
-    let b = c.bit(&mut ctx.mantissa[(n as usize).min(23)], top);
-    m = (m << 1) | u64::from(b);
-    let mut left = rest - 1;
-    while left > 0 {
-        let take = left.min(32);
-        let chunk = if C::ENCODING { ((x >> (left - take)) & ((1u64 << take) - 1)) as u32 } else { 0 };
-        let got = c.direct(chunk, take);
-        m = (m << take) | u64::from(got);
-        left -= take;
+    // The first bit below the leading one is context-coded, the rest go at even odds.
+    let rest = n - 2;
+    let top = c.bit(&mut ctx.mantissa[(n as usize).min(23)], (x >> rest) & 1 == 1);
+    let mut m: u64 = 2 | u64::from(top);
+    if rest <= 32 {
+        let low = if C::ENCODING { (x & ((1u64 << rest) - 1)) as u32 } else { 0 };
+        m = (m << rest) | u64::from(c.direct(low, rest));
+    } else {
+        let hi_bits = rest - 32;
+        let hi = if C::ENCODING { ((x >> 32) & ((1u64 << hi_bits) - 1)) as u32 } else { 0 };
+        m = (m << hi_bits) | u64::from(c.direct(hi, hi_bits));
+        m = (m << 32) | u64::from(c.direct(x as u32, 32));
     }
     Ok(m - 1)
 }

@@ -79,10 +79,15 @@ impl WireEncoder {
         if frame.time_us >= MAX_TIME_US {
             return Err(WireEncodeError::TimeOutOfRange { frame: frame.number });
         }
-        for n in frame.mask.iter().filter(|&n| n >= 3) {
-            let value = frame.values[usize::from(n) - 1];
-            if value.unsigned_abs() > MAX_FAP_VALUE as u32 {
-                return Err(WireEncodeError::ValueOutOfRange { frame: frame.number, fap: n, value });
+        // One pass over all values first (cheap, and true for every real frame); the mask only
+        // matters when some value is out of range.
+        let largest = frame.values.iter().map(|v| v.unsigned_abs()).max().unwrap_or(0);
+        if largest > MAX_FAP_VALUE as u32 {
+            for n in frame.mask.iter().filter(|&n| n >= 3) {
+                let value = frame.values[usize::from(n) - 1];
+                if value.unsigned_abs() > MAX_FAP_VALUE as u32 {
+                    return Err(WireEncodeError::ValueOutOfRange { frame: frame.number, fap: n, value });
+                }
             }
         }
         if frame.mask.contains(1) && !frame.viseme.is_valid() {

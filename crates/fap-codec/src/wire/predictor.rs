@@ -45,6 +45,11 @@ pub(crate) fn references(fap: u8) -> [u8; 2] {
 /// 0.1 bit per frame and cost a third of the predictor's time.)
 pub(crate) const MAX_CANDIDATES: usize = 4;
 
+/// A candidate's miss counts up to this many steps: beyond it, a candidate is simply wrong. (Tried on
+/// the Xface samples: 2 + 2·log2 of the miss gave 85.3 bits/frame, the miss capped at 16, 64 and 1024
+/// gave 86.1, 84.6 and 84.8.)
+const MISS_CAP: u32 = 64;
+
 /// Scores start with a preference: a reference's change first, then our own previous value.
 const INITIAL_SCORES: [u32; MAX_CANDIDATES] = [2, 3, 0, 0];
 
@@ -137,7 +142,7 @@ impl Predictor {
     }
 
     /// Records FAP `fap`'s reconstructed value and charges every candidate its miss, in steps of `q`.
-    #[inline]
+    #[inline(always)]
     pub fn record(&mut self, fap: u8, candidates: &Candidates, value: i32, q: u32) {
         let i = usize::from(fap) - 1;
         self.current[i] = value;
@@ -148,8 +153,7 @@ impl Predictor {
                 if q != 1 {
                     miss /= q;
                 }
-                let cost = if miss == 0 { 0 } else { 2 + 2 * (32 - miss.leading_zeros()) };
-                *score = *score - (*score >> 2) + cost * 16;
+                *score = *score - (*score >> 2) + miss.min(MISS_CAP) * 16;
             }
         }
     }
@@ -161,6 +165,20 @@ impl Predictor {
             let i = usize::from(n) - 1;
             self.before_last[i] = self.last[i];
             self.last[i] = self.current[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn references_are_lower_numbered_low_level_faps() {
+        for fap in 1..=FAP_COUNT as u8 {
+            for r in references(fap) {
+                assert!(r == 0 || (3..fap).contains(&r), "FAP{fap} references FAP{r}");
+            }
         }
     }
 }

@@ -41,16 +41,14 @@ impl Prob {
     #[inline]
     fn update(&mut self, bit: bool) {
         // shift grows 2, 3, 4, 5: a count-based learning rate, so short streams adapt quickly.
-        if self.shift < MAX_SHIFT {
-            self.shift += 1;
-        }
+        self.shift = (self.shift + 1).min(MAX_SHIFT);
+        // p0 stays within 31..=4065 by construction (see `probabilities_stay_codable`), so both
+        // outcomes always keep a non-empty share of the range.
         if bit {
             self.p0 -= self.p0 >> self.shift;
         } else {
             self.p0 += (PROB_ONE - self.p0) >> self.shift;
         }
-        // Keep both outcomes codable.
-        self.p0 = self.p0.clamp(31, PROB_ONE - 31);
     }
 }
 
@@ -74,7 +72,7 @@ impl Default for RangeEncoder {
 impl RangeEncoder {
     /// A fresh encoder.
     pub fn new() -> Self {
-        RangeEncoder { low: 0, range: u32::MAX, cache: 0, pending: 0, first: true, out: Vec::new() }
+        RangeEncoder { low: 0, range: u32::MAX, cache: 0, pending: 0, first: true, out: Vec::with_capacity(48) }
     }
 
     /// Codes `bit` with an adaptive context.
@@ -252,6 +250,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn probabilities_stay_codable() {
+        // Every state reachable from the two starting points, by any bit sequence.
+        let mut seen = std::collections::HashSet::new();
+        let mut todo = vec![Prob::new(), Prob::with_p0(crate::wire::syntax::KEY_FLAG_P0)];
+        while let Some(p) = todo.pop() {
+            if !seen.insert((p.p0, p.shift)) {
+                continue;
+            }
+            assert!((31..=PROB_ONE - 31).contains(&p.p0), "{p:?}");
+            for bit in [false, true] {
+                let mut q = p;
+                q.update(bit);
+                todo.push(q);
+            }
+        }
+        assert!(seen.len() > 1000);
     }
 
     #[test]
