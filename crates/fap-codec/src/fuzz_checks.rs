@@ -152,3 +152,73 @@ pub fn wire_chunking(data: &[u8]) {
         (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
     }
 }
+
+/// FBA: frames made from the bytes survive encode/decode (lossless exactly, quantised within half a
+/// step); and any stream that decodes re-encodes losslessly to the same frames.
+pub fn fba_round_trip(data: &[u8]) {
+    use crate::fba::{self, FbaOptions};
+    if let Ok(stream) = fba::decode(data) {
+        let opts = FbaOptions { fps: stream.fps, ..FbaOptions::default() };
+        let again = fba::encode(&stream.frames, &opts).expect("decoded frames encode");
+        assert_eq!(fba::decode(&again).expect("re-encoded stream decodes").frames, stream.frames);
+    }
+    // FBA ranges are far narrower than ±2^20: keep values inside the tables' reach.
+    let frames: Vec<FapFrame> = frames_from_bytes(data)
+        .into_iter()
+        .map(|mut f| {
+            for n in 3..=68u8 {
+                let i = usize::from(n) - 1;
+                let reach = i32::from(crate::FAP_TABLE[i].quant_step) * 1800;
+                f.values[i] = f.values[i].clamp(-reach, reach);
+            }
+            f
+        })
+        .collect();
+    let quant = data.first().map_or(0, |b| if b & 1 == 1 { b % 8 } else { 0 });
+    let opts = FbaOptions { fap_quant: quant, intra_interval: data.get(1).map_or(250, |&b| u32::from(b % 40) + 1), ..FbaOptions::default() };
+    let bytes = fba::encode(&frames, &opts).expect("valid frames encode");
+    let back = fba::decode(&bytes).expect("encoded stream decodes").frames;
+    assert_eq!(back.len(), frames.len());
+    for (a, b) in frames.iter().zip(&back) {
+        if quant == 0 {
+            assert_eq!(a, b);
+        } else {
+            assert_eq!((a.number, a.mask), (b.number, b.mask));
+            for n in a.mask.iter().filter(|&n| n >= 3) {
+                let i = usize::from(n) - 1;
+                let half = i64::from(crate::FAP_TABLE[i].quant_step) * i64::from(quant) / 2;
+                assert!((i64::from(a.values[i]) - i64::from(b.values[i])).abs() <= half, "FAP{n}");
+            }
+        }
+    }
+}
+
+/// FBA: chunked feeding gives the same frames and error as whole.
+pub fn fba_chunking(data: &[u8]) {
+    use crate::fba::{self, FbaDecoder};
+    let (sizes, data) = data.split_at(data.len().min(4));
+    let whole = fba::decode(data);
+    let mut d = FbaDecoder::new();
+    let mut frames = Vec::new();
+    let mut result = Ok(());
+    for c in chunks(data, sizes) {
+        result = d.feed(c);
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+        if result.is_err() {
+            break;
+        }
+    }
+    if result.is_ok() {
+        result = d.finish();
+        while let Some(f) = d.next_frame() {
+            frames.push(f);
+        }
+    }
+    match (whole, result) {
+        (Ok(stream), Ok(())) => assert_eq!(stream.frames, frames),
+        (Err(a), Err(b)) => assert_eq!(a, b),
+        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
+    }
+}

@@ -39,3 +39,13 @@ fn wire_round_trip_corpus() {
 fn wire_chunking_corpus() {
     replay("wire_chunking", fuzz_checks::wire_chunking);
 }
+
+#[test]
+fn fba_round_trip_corpus() {
+    replay("fba_round_trip", fuzz_checks::fba_round_trip);
+}
+
+#[test]
+fn fba_chunking_corpus() {
+    replay("fba_chunking", fuzz_checks::fba_chunking);
+}
