@@ -10,6 +10,7 @@
 //! - [`model`]: the 68-FAP table, [`Fapu`], visemes and expressions, [`FapFrame`] and [`FapMask`].
 //! - [`text`]: the `.fap` text format in its reference/Xface/VREng and Greta dialects, with a push
 //!   parser that can be fed a socket's chunks.
+//! - [`fba`]: the MPEG-4 FBA bitstream (FAPs), an encoder and a push decoder.
 //!
 //! ```
 //! use fap_codec::text;
@@ -21,6 +22,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod fba;
 pub mod model;
 pub mod text;
 
