@@ -212,7 +212,10 @@ impl<'a> BitReader<'a> {
 
     /// "Expected `what`, found end of data" at the end of the data.
     pub(crate) fn end_error(&self, what: &'static str) -> Stop {
-        Stop::Fail(FbaError::new(self.base + self.end / 8, FbaErrorKind::UnexpectedEnd { expected: what }))
+        Stop::Fail(FbaError::new(
+            self.base + self.end / 8,
+            FbaErrorKind::UnexpectedEnd { expected: what },
+        ))
     }
 
     /// Whether the coder has read past the end of the data (and not rewound those reads).
@@ -224,7 +227,9 @@ impl<'a> BitReader<'a> {
         if self.pos >= self.limit {
             return Err(Stop::Fail(FbaError::new(
                 self.base + self.limit / 8,
-                FbaErrorKind::PlaneTooLarge { limit: self.limit_bytes },
+                FbaErrorKind::PlaneTooLarge {
+                    limit: self.limit_bytes,
+                },
             )));
         }
         Ok(())
@@ -286,7 +291,11 @@ impl<'a> BitReader<'a> {
     /// broken stuffing bit is remembered, not reported, because the read may be rewound: it is
     /// reported by [`Self::rewind`] if it survives.
     pub(crate) fn coder_bit(&mut self) -> Result<bool, Stop> {
-        self.ring[self.ring_head] = Saved { pos: self.pos, zrun: self.zrun, violation: self.violation };
+        self.ring[self.ring_head] = Saved {
+            pos: self.pos,
+            zrun: self.zrun,
+            violation: self.violation,
+        };
         self.ring_head = (self.ring_head + 1) % RING;
         self.ring_len = (self.ring_len + 1).min(RING);
         self.check_limit()?;
@@ -339,7 +348,10 @@ impl<'a> BitReader<'a> {
             return Err(self.end_error(what));
         }
         if let Some(at) = self.violation {
-            return Err(Stop::Fail(FbaError::new(self.base + at / 8, FbaErrorKind::Stuffing)));
+            return Err(Stop::Fail(FbaError::new(
+                self.base + at / 8,
+                FbaErrorKind::Stuffing,
+            )));
         }
         Ok(())
     }
@@ -375,7 +387,7 @@ mod tests {
             x ^= x >> 17;
             x ^= x << 5;
             // Long zero stretches, with occasional ones, to hit the stuffer often.
-            let bit = x % 40 == 0 || (i / 300) % 2 == 1 && x % 3 == 0;
+            let bit = x.is_multiple_of(40) || (i / 300) % 2 == 1 && x.is_multiple_of(3);
             w.put(bit);
             written.push(bit);
         }
@@ -429,8 +441,8 @@ mod tests {
             assert!(!r.bit("x").unwrap());
         }
         r.ring_reset();
-        for i in 10..26 {
-            assert_eq!(r.coder_bit().unwrap(), written[i], "bit {i}");
+        for (i, &b) in written.iter().enumerate().take(26).skip(10) {
+            assert_eq!(r.coder_bit().unwrap(), b, "bit {i}");
         }
         assert_eq!(r.pos(), 27, "16 coder bits and the stuffing bit");
         r.rewind(14, "x").unwrap();

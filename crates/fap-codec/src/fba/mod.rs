@@ -55,7 +55,11 @@ pub struct FbaOptions {
 
 impl Default for FbaOptions {
     fn default() -> Self {
-        FbaOptions { fap_quant: 0, fps: FrameRate::per_second(25), intra_interval: 250 }
+        FbaOptions {
+            fap_quant: 0,
+            fps: FrameRate::per_second(25),
+            intra_interval: 250,
+        }
     }
 }
 
