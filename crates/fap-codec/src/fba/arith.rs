@@ -578,6 +578,55 @@ mod tests {
     }
 
     #[test]
+    fn long_skewed_sequences_round_trip_through_halvings() {
+        let mut rng = Rng(0x51CE);
+        for n in [2u32, 37, 5000] {
+            let symbols: Vec<u32> = (0..40_000)
+                .map(|i| {
+                    if i % 9 == 0 {
+                        rng.below(n)
+                    } else {
+                        (n / 3 + rng.below(2)).min(n - 1)
+                    }
+                })
+                .collect();
+            let mut w = BitWriter::new();
+            let mut enc = ArithEncoder::new();
+            let mut models = Models::new([n]);
+            let mut halvings = 0;
+            for &s in &symbols {
+                let before = models.fields[0].parts[0]
+                    .freqs
+                    .as_ref()
+                    .map_or(0, Freqs::total);
+                models.encode(&mut enc, &mut w, 0, s);
+                let after = models.fields[0].parts[0]
+                    .freqs
+                    .as_ref()
+                    .map_or(0, Freqs::total);
+                halvings += usize::from(after < before);
+            }
+            enc.flush(&mut w);
+            w.start_code(0xB1);
+            assert!(halvings >= 2, "n={n}: {halvings} halvings");
+            let bytes = w.into_bytes();
+            let mut r = BitReader::new(&bytes, 0, 0, 0, true);
+            let mut models = Models::new([n]);
+            let mut undo = UndoLog::default();
+            let mut dec = ArithDecoder::start(&mut r).unwrap();
+            for (i, &s) in symbols.iter().enumerate() {
+                assert_eq!(
+                    models.decode(&mut dec, &mut r, 0, 3, &mut undo).unwrap(),
+                    s,
+                    "n={n} symbol {i}"
+                );
+            }
+            dec.end(&mut r, "segment").unwrap();
+            assert!((33..=40).contains(&r.remaining()));
+        }
+    }
+
+    #[test]
     fn halving_keeps_the_total_below_the_limit_and_every_symbol_codable() {
         let mut f = Freqs::uniform(16381);
         let mut rng = Rng(7);

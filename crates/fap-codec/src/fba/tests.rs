@@ -670,3 +670,86 @@ fn frames_the_stream_cannot_carry_are_refused() {
     hidden.values[10] = i32::MAX;
     assert!(encode(&[hidden], &ok).is_ok());
 }
+
+#[test]
+fn random_bytes_never_panic_and_chunking_agrees() {
+    let mut rng = Rng(0xDEAD_BEEF);
+    let mut seeds = vec![
+        encode(
+            &walk(&mut Rng(1), FapMask::from_bits(0b1111 << 2 | 3), 4, 0, 3),
+            &FbaOptions::default(),
+        )
+        .unwrap(),
+    ];
+    seeds.push(vec![0, 0, 1, 0xBA, 0x7F, 0, 0, 1, 0xBB]);
+    for i in 0..1500 {
+        let mut bytes = seeds[i % seeds.len()].clone();
+        let keep = rng.range(4, bytes.len() as i64) as usize;
+        bytes.truncate(keep);
+        for _ in 0..rng.range(0, 60) {
+            bytes.push(match rng.range(0, 5) {
+                0 => 0,
+                1 => 0xFF,
+                2 => [0x01, 0xBB, 0xB1, 0xBC][rng.range(0, 3) as usize],
+                _ => rng.range(0, 255) as u8,
+            });
+        }
+        let whole = chunked(&bytes, 0);
+        assert_eq!(chunked(&bytes, 1), whole, "{bytes:02X?}");
+        assert_eq!(chunked(&bytes, 3), whole, "{bytes:02X?}");
+    }
+}
+
+#[test]
+fn random_frames_encode_or_are_refused_never_panic() {
+    let mut rng = Rng(77);
+    let mut encoded = 0;
+    for _ in 0..300 {
+        let mut frames = Vec::new();
+        let mut number = 0u32;
+        for _ in 0..rng.range(0, 6) {
+            let mut f = FapFrame {
+                number,
+                mask: FapMask::from_bits(u128::from(rng.next()) << 4 | u128::from(rng.next() & 15)),
+                ..FapFrame::default()
+            };
+            for v in f.values.iter_mut() {
+                *v = match rng.range(0, 3) {
+                    0 => rng.range(-100, 100) as i32,
+                    1 => rng.range(-2_000_000, 2_000_000) as i32,
+                    _ => rng.next() as i32,
+                };
+            }
+            f.viseme.select1 = rng.range(0, 15) as u8;
+            f.expression.intensity2 = rng.range(0, 64) as u8;
+            frames.push(f);
+            number = number.saturating_add(rng.range(0, 3) as u32);
+        }
+        let fap_quant = rng.range(0, 31) as u8;
+        let options = FbaOptions {
+            fap_quant,
+            intra_interval: rng.range(1, 4) as u32,
+            ..FbaOptions::default()
+        };
+        if let Ok(bytes) = encode(&frames, &options) {
+            encoded += 1;
+            let s = decode(&bytes).unwrap();
+            lossy_ok(
+                &frames
+                    .iter()
+                    .map(|f| {
+                        let mut f = *f;
+                        f.normalize();
+                        f
+                    })
+                    .collect::<Vec<_>>(),
+                &s.frames,
+                fap_quant,
+            );
+            if fap_quant == 0 {
+                assert_eq!(s.frames, expected(&frames, FrameRate::per_second(25)));
+            }
+        }
+    }
+    assert!(encoded > 30, "only {encoded} inputs were encodable");
+}
