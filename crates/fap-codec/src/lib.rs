@@ -10,6 +10,7 @@
 //! - [`model`]: the 68-FAP table, [`Fapu`], visemes and expressions, [`FapFrame`] and [`FapMask`].
 //! - [`text`]: the `.fap` text format in its reference/Xface/VREng and Greta dialects, with a push
 //!   parser that can be fed a socket's chunks.
+//! - [`fba`]: the MPEG-4 FBA bitstream (FAPs), an encoder and a push decoder.
 //! - [`wire`]: facecast's stream format (key and delta packets, range-coded) and its `.fcs` file.
 //!
 //! ```
@@ -22,6 +23,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod fba;
 pub mod model;
 pub mod text;
 pub mod wire;
