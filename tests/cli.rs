@@ -153,9 +153,10 @@ fn greta_dialect_output_reads_back_the_same() {
 #[test]
 fn malformed_input_exits_2_with_one_located_line() {
     let dir = temp_dir("bad");
-    let cases: [(&str, &[u8], &str); 5] = [
+    let cases: [(&str, &[u8], &str); 6] = [
         ("mask.fap", b"2.1 x 25 1\n0 0 7\n0\n", "mask.fap:2:5: expected a mask entry 0 or 1, found '7'"),
-        ("short.fap", b"2.1 x 25\n", "short.fap:1:9: expected a header line"),
+        ("short.fap", b"2.1 x 25\n", "short.fap:1:5: expected a frame rate above 0"),
+        ("header.fap", b"2.1 25\n", "header.fap:1:7: expected a header line"),
         ("cut.fcs", b"FCS1\x01x\x05\x01", "cut.fcs: byte 6"),
         ("bad.fba", b"\x00\x00\x01\xba\xff\xff", "bad.fba: byte"),
         ("missing.fap", b"", ""),

@@ -162,10 +162,12 @@ pub fn fba_round_trip(data: &[u8]) {
         let again = fba::encode(&stream.frames, &opts).expect("decoded frames encode");
         assert_eq!(fba::decode(&again).expect("re-encoded stream decodes").frames, stream.frames);
     }
-    // FBA ranges are far narrower than ±2^20: keep values inside the tables' reach.
+    // FBA ranges are far narrower than ±2^20: keep values inside the tables' reach. FBA times follow
+    // the frame numbers.
     let frames: Vec<FapFrame> = frames_from_bytes(data)
         .into_iter()
         .map(|mut f| {
+            f.time_us = FrameRate::per_second(25).frame_time_us(u64::from(f.number));
             for n in 3..=68u8 {
                 let i = usize::from(n) - 1;
                 let reach = i32::from(crate::FAP_TABLE[i].quant_step) * 1800;
@@ -175,7 +177,11 @@ pub fn fba_round_trip(data: &[u8]) {
         })
         .collect();
     let quant = data.first().map_or(0, |b| if b & 1 == 1 { b % 8 } else { 0 });
-    let opts = FbaOptions { fap_quant: quant, intra_interval: data.get(1).map_or(250, |&b| u32::from(b % 40) + 1), ..FbaOptions::default() };
+    let opts = FbaOptions {
+        fap_quant: quant,
+        intra_interval: data.get(1).map_or(250, |&b| u32::from(b % 40) + 1),
+        ..FbaOptions::default()
+    };
     let bytes = fba::encode(&frames, &opts).expect("valid frames encode");
     let back = fba::decode(&bytes).expect("encoded stream decodes").frames;
     assert_eq!(back.len(), frames.len());

@@ -16,11 +16,7 @@ fn load(path: &Path) -> (Vec<FapFrame>, FrameRate) {
 }
 
 fn options(fap_quant: u8, fps: FrameRate) -> FbaOptions {
-    FbaOptions {
-        fap_quant,
-        fps,
-        ..FbaOptions::default()
-    }
+    FbaOptions { fap_quant, fps, ..FbaOptions::default() }
 }
 
 /// What the decoder must give back for lossless coding.
@@ -41,11 +37,7 @@ fn feed(bytes: &[u8], chunk: usize) -> (Vec<FapFrame>, Result<(), FbaError>) {
     let mut d = FbaDecoder::new();
     let mut frames = Vec::new();
     let mut result = Ok(());
-    let size = if chunk == 0 {
-        bytes.len().max(1)
-    } else {
-        chunk
-    };
+    let size = if chunk == 0 { bytes.len().max(1) } else { chunk };
     for piece in bytes.chunks(size) {
         result = d.feed(piece);
         while let Some(f) = d.next_frame() {
@@ -87,25 +79,16 @@ fn errors(input: &[FapFrame], output: &[FapFrame], fap_quant: u8) -> (usize, i64
                 (a.viseme.select1, a.viseme.select2, a.viseme.def),
                 (b.viseme.select1, b.viseme.select2, b.viseme.def)
             );
-            worst_weight =
-                worst_weight.max((i64::from(a.viseme.blend) - i64::from(b.viseme.blend)).abs());
+            worst_weight = worst_weight.max((i64::from(a.viseme.blend) - i64::from(b.viseme.blend)).abs());
         }
         if a.mask.contains(2) {
             let (x, y) = (a.expression, b.expression);
-            assert_eq!(
-                (x.select1, x.select2, x.init_face, x.def),
-                (y.select1, y.select2, y.init_face, y.def)
-            );
-            worst_weight =
-                worst_weight.max((i64::from(x.intensity1) - i64::from(y.intensity1)).abs());
-            worst_weight =
-                worst_weight.max((i64::from(x.intensity2) - i64::from(y.intensity2)).abs());
+            assert_eq!((x.select1, x.select2, x.init_face, x.def), (y.select1, y.select2, y.init_face, y.def));
+            worst_weight = worst_weight.max((i64::from(x.intensity1) - i64::from(y.intensity1)).abs());
+            worst_weight = worst_weight.max((i64::from(x.intensity2) - i64::from(y.intensity2)).abs());
         }
     }
-    assert!(
-        worst_weight <= half,
-        "weight error {worst_weight} above {half}"
-    );
+    assert!(worst_weight <= half, "weight error {worst_weight} above {half}");
     (violations, worst, worst_weight)
 }
 
@@ -164,11 +147,7 @@ fn every_truncation_fails_the_same_way_however_it_is_fed() {
         for len in 0..bytes.len() {
             let cut = &bytes[..len];
             let whole = feed(cut, 0);
-            assert!(
-                whole.1.is_err(),
-                "a stream cut at {len} of {} must not decode",
-                bytes.len()
-            );
+            assert!(whole.1.is_err(), "a stream cut at {len} of {} must not decode", bytes.len());
             assert_eq!(feed(cut, 1), whole, "cut at {len}");
         }
     }
@@ -227,19 +206,12 @@ fn xface_bits_per_frame() {
             let (_, worst, _) = errors(&frames, &stream.frames, fap_quant);
             let bpf = bytes.len() as f64 * 8.0 / frames.len() as f64;
             sums[k] += bpf;
-            line.push_str(&format!(
-                " q{fap_quant}: {bpf:7.1} bits/frame (max err {worst:4})"
-            ));
+            line.push_str(&format!(" q{fap_quant}: {bpf:7.1} bits/frame (max err {worst:4})"));
         }
         println!("{line}");
     }
     if !files.is_empty() {
         let n = files.len() as f64;
-        println!(
-            "mean           q0: {:7.1}  q1: {:7.1}  q4: {:7.1}",
-            sums[0] / n,
-            sums[1] / n,
-            sums[2] / n
-        );
+        println!("mean           q0: {:7.1}  q1: {:7.1}  q4: {:7.1}", sums[0] / n, sums[1] / n, sums[2] / n);
     }
 }

@@ -59,6 +59,17 @@ fn frames(max_value: i32) -> impl Strategy<Value = Vec<FapFrame>> {
     })
 }
 
+/// The same frames with every value inside what the FBA tables can code (±1800 quantiser steps).
+fn within_fba_reach(mut frames: Vec<FapFrame>) -> Vec<FapFrame> {
+    for f in &mut frames {
+        for n in 3..=68usize {
+            let reach = i32::from(fap_codec::FAP_TABLE[n - 1].quant_step) * 1800;
+            f.values[n - 1] = f.values[n - 1].clamp(-reach, reach);
+        }
+    }
+    frames
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
@@ -79,13 +90,13 @@ proptest! {
     }
 
     #[test]
-    fn fba_round_trips_losslessly(frames in frames(4000)) {
+    fn fba_round_trips_losslessly(frames in frames(MAX_FAP_VALUE).prop_map(within_fba_reach)) {
         let bytes = fba::encode(&frames, &fba::FbaOptions::default()).unwrap();
         prop_assert_eq!(fba::decode(&bytes).unwrap().frames, frames);
     }
 
     #[test]
-    fn truncated_or_corrupted_input_never_panics(frames in frames(4000), cut in any::<prop::sample::Index>(), flip in any::<prop::sample::Index>(), bit in 0u8..8) {
+    fn truncated_or_corrupted_input_never_panics(frames in frames(MAX_FAP_VALUE).prop_map(within_fba_reach), cut in any::<prop::sample::Index>(), flip in any::<prop::sample::Index>(), bit in 0u8..8) {
         let header = FapHeader::new("t", FrameRate::per_second(25), frames.len() as u64);
         let inputs = [
             text::write(&header, &frames, &WriteOptions::default()).unwrap().into_bytes(),

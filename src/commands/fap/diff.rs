@@ -49,7 +49,7 @@ fn field_diff(a: &FapFrame, b: &FapFrame, fap: u8) -> i64 {
 }
 
 pub fn run(a: &Path, b: &Path, tolerance: f64) -> Result<ExitCode, String> {
-    if !(tolerance >= 0.0) {
+    if tolerance.is_nan() || tolerance < 0.0 {
         return Err(format!("--tolerance: expected a number ≥ 0, found {tolerance}"));
     }
     let fa = load::load(a)?;

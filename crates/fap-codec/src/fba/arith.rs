@@ -36,11 +36,7 @@ pub(crate) struct ArithEncoder {
 
 impl ArithEncoder {
     pub(crate) fn new() -> Self {
-        ArithEncoder {
-            low: 0,
-            high: TOP,
-            opposite: 0,
-        }
+        ArithEncoder { low: 0, high: TOP, opposite: 0 }
     }
 
     fn emit(&mut self, w: &mut BitWriter, bit: bool) {
@@ -100,11 +96,7 @@ impl ArithDecoder {
         for _ in 0..16 {
             code = (code << 1) | u32::from(r.coder_bit()?);
         }
-        Ok(ArithDecoder {
-            low: 0,
-            high: TOP,
-            code,
-        })
+        Ok(ArithDecoder { low: 0, high: TOP, code })
     }
 
     fn decode(&mut self, r: &mut BitReader<'_>, sub: Sub<'_>) -> Result<usize, Stop> {
@@ -116,8 +108,7 @@ impl ArithDecoder {
         let target = ((offset * u64::from(total)).saturating_sub(1) / len) as u32;
         let s = sub.find(target);
         let (c_hi, c_lo) = sub.bounds(s);
-        self.high =
-            (self.low + (len * u64::from(c_hi) / u64::from(total)) as u32).saturating_sub(1);
+        self.high = (self.low + (len * u64::from(c_hi) / u64::from(total)) as u32).saturating_sub(1);
         self.low += (len * u64::from(c_lo) / u64::from(total)) as u32;
         loop {
             if self.high < Q2 {
@@ -154,9 +145,7 @@ pub(crate) struct Freqs {
 impl Freqs {
     /// Every frequency 1 (`n` ≤ [`MAX_TOTAL`]).
     fn uniform(n: u32) -> Self {
-        Freqs {
-            cum: (0..=n.min(MAX_TOTAL)).rev().map(|c| c as u16).collect(),
-        }
+        Freqs { cum: (0..=n.min(MAX_TOTAL)).rev().map(|c| c as u16).collect() }
     }
 
     fn total(&self) -> u32 {
@@ -253,11 +242,7 @@ impl Shape {
         while n.div_ceil(1 << k) > SPLIT_ABOVE {
             k += 1;
         }
-        Shape {
-            n,
-            k,
-            hi_n: n.div_ceil(1 << k),
-        }
+        Shape { n, k, hi_n: n.div_ceil(1 << k) }
     }
 
     fn lo_n(self) -> u32 {
@@ -284,11 +269,7 @@ pub(crate) fn decode_uniform(
     fap: u8,
 ) -> Result<u32, Stop> {
     let hi = dec.decode(r, Sub::Uniform(shape.hi_n))? as u32;
-    let lo = if shape.k > 0 {
-        dec.decode(r, Sub::Uniform(shape.lo_n()))? as u32
-    } else {
-        0
-    };
+    let lo = if shape.k > 0 { dec.decode(r, Sub::Uniform(shape.lo_n()))? as u32 } else { 0 };
     join(r, shape, hi, lo, fap)
 }
 
@@ -328,16 +309,7 @@ impl FieldModel {
         let shape = Shape::new(n);
         FieldModel {
             shape,
-            parts: [
-                Adaptive {
-                    n: shape.hi_n,
-                    freqs: None,
-                },
-                Adaptive {
-                    n: shape.lo_n(),
-                    freqs: None,
-                },
-            ],
+            parts: [Adaptive { n: shape.hi_n, freqs: None }, Adaptive { n: shape.lo_n(), freqs: None }],
         }
     }
 }
@@ -378,17 +350,11 @@ pub(crate) struct Models {
 impl Models {
     /// A model per field with the given alphabet sizes.
     pub(crate) fn new(sizes: impl IntoIterator<Item = u32>) -> Self {
-        Models {
-            fields: sizes.into_iter().map(FieldModel::new).collect(),
-        }
+        Models { fields: sizes.into_iter().map(FieldModel::new).collect() }
     }
 
     fn count(&mut self, field: usize, part: usize, s: usize, undo: Option<&mut UndoLog>) {
-        let Some(m) = self
-            .fields
-            .get_mut(field)
-            .and_then(|f| f.parts.get_mut(part))
-        else {
+        let Some(m) = self.fields.get_mut(field).and_then(|f| f.parts.get_mut(part)) else {
             return;
         };
         let materialized = m.freqs.is_none();
@@ -396,35 +362,19 @@ impl Models {
         let halved = f.adapt(s);
         if let Some(u) = undo {
             if materialized {
-                u.entries.push(UndoEntry {
-                    field,
-                    part,
-                    op: UndoOp::Materialized,
-                });
+                u.entries.push(UndoEntry { field, part, op: UndoOp::Materialized });
             }
             if let Some(old) = halved {
-                u.entries.push(UndoEntry {
-                    field,
-                    part,
-                    op: UndoOp::Halved(old),
-                });
+                u.entries.push(UndoEntry { field, part, op: UndoOp::Halved(old) });
             }
-            u.entries.push(UndoEntry {
-                field,
-                part,
-                op: UndoOp::Counted(s),
-            });
+            u.entries.push(UndoEntry { field, part, op: UndoOp::Counted(s) });
         }
     }
 
     /// Reverts everything the log recorded, newest first, and empties it.
     pub(crate) fn undo(&mut self, log: &mut UndoLog) {
         while let Some(e) = log.entries.pop() {
-            let Some(m) = self
-                .fields
-                .get_mut(e.field)
-                .and_then(|f| f.parts.get_mut(e.part))
-            else {
+            let Some(m) = self.fields.get_mut(e.field).and_then(|f| f.parts.get_mut(e.part)) else {
                 continue;
             };
             match e.op {
@@ -451,13 +401,7 @@ impl Models {
     }
 
     /// Codes `s` with field `field`'s model and counts it.
-    pub(crate) fn encode(
-        &mut self,
-        enc: &mut ArithEncoder,
-        w: &mut BitWriter,
-        field: usize,
-        s: u32,
-    ) {
+    pub(crate) fn encode(&mut self, enc: &mut ArithEncoder, w: &mut BitWriter, field: usize, s: u32) {
         let shape = self.shape(field);
         let (hi, lo) = ((s >> shape.k) as usize, (s & (shape.lo_n() - 1)) as usize);
         let sub = self.sub(field, 0);
@@ -555,9 +499,7 @@ mod tests {
     #[test]
     fn random_sequences_round_trip_on_many_alphabets() {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-        for n in [
-            1u32, 2, 3, 5, 15, 29, 64, 127, 481, 1000, 4096, 4097, 9001, 16381, 20401, 1_904_641,
-        ] {
+        for n in [1u32, 2, 3, 5, 15, 29, 64, 127, 481, 1000, 4096, 4097, 9001, 16381, 20401, 1_904_641] {
             for skewed in [false, true] {
                 let len = 1 + rng.below(5000) as usize;
                 let symbols: Vec<u32> = (0..len)
@@ -582,28 +524,16 @@ mod tests {
         let mut rng = Rng(0x51CE);
         for n in [2u32, 37, 5000] {
             let symbols: Vec<u32> = (0..40_000)
-                .map(|i| {
-                    if i % 9 == 0 {
-                        rng.below(n)
-                    } else {
-                        (n / 3 + rng.below(2)).min(n - 1)
-                    }
-                })
+                .map(|i| if i % 9 == 0 { rng.below(n) } else { (n / 3 + rng.below(2)).min(n - 1) })
                 .collect();
             let mut w = BitWriter::new();
             let mut enc = ArithEncoder::new();
             let mut models = Models::new([n]);
             let mut halvings = 0;
             for &s in &symbols {
-                let before = models.fields[0].parts[0]
-                    .freqs
-                    .as_ref()
-                    .map_or(0, Freqs::total);
+                let before = models.fields[0].parts[0].freqs.as_ref().map_or(0, Freqs::total);
                 models.encode(&mut enc, &mut w, 0, s);
-                let after = models.fields[0].parts[0]
-                    .freqs
-                    .as_ref()
-                    .map_or(0, Freqs::total);
+                let after = models.fields[0].parts[0].freqs.as_ref().map_or(0, Freqs::total);
                 halvings += usize::from(after < before);
             }
             enc.flush(&mut w);
@@ -615,11 +545,7 @@ mod tests {
             let mut undo = UndoLog::default();
             let mut dec = ArithDecoder::start(&mut r).unwrap();
             for (i, &s) in symbols.iter().enumerate() {
-                assert_eq!(
-                    models.decode(&mut dec, &mut r, 0, 3, &mut undo).unwrap(),
-                    s,
-                    "n={n} symbol {i}"
-                );
+                assert_eq!(models.decode(&mut dec, &mut r, 0, 3, &mut undo).unwrap(), s, "n={n} symbol {i}");
             }
             dec.end(&mut r, "segment").unwrap();
             assert!((33..=40).contains(&r.remaining()));
@@ -677,10 +603,7 @@ mod tests {
         let mut dec = ArithDecoder::start(&mut r).unwrap();
         for s in [0, 4, 4, 2] {
             assert_eq!(d.decode(&mut dec, &mut r, 0, 3, &mut undo).unwrap(), s);
-            assert_eq!(
-                d.decode(&mut dec, &mut r, 1, 4, &mut undo).unwrap(),
-                s * 4000 + 3
-            );
+            assert_eq!(d.decode(&mut dec, &mut r, 1, 4, &mut undo).unwrap(), s * 4000 + 3);
         }
         d.undo(&mut undo);
         for (a, b) in d.fields.iter().zip(&snapshot.fields) {
@@ -692,22 +615,8 @@ mod tests {
 
     #[test]
     fn shapes_split_only_large_alphabets() {
-        assert_eq!(
-            Shape::new(4096),
-            Shape {
-                n: 4096,
-                k: 0,
-                hi_n: 4096
-            }
-        );
-        assert_eq!(
-            Shape::new(4097),
-            Shape {
-                n: 4097,
-                k: 1,
-                hi_n: 2049
-            }
-        );
+        assert_eq!(Shape::new(4096), Shape { n: 4096, k: 0, hi_n: 4096 });
+        assert_eq!(Shape::new(4097), Shape { n: 4097, k: 1, hi_n: 2049 });
         let big = Shape::new(1_904_641);
         assert!(big.hi_n <= SPLIT_ABOVE && big.lo_n() <= SPLIT_ABOVE);
     }

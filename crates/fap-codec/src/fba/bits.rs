@@ -212,10 +212,7 @@ impl<'a> BitReader<'a> {
 
     /// "Expected `what`, found end of data" at the end of the data.
     pub(crate) fn end_error(&self, what: &'static str) -> Stop {
-        Stop::Fail(FbaError::new(
-            self.base + self.end / 8,
-            FbaErrorKind::UnexpectedEnd { expected: what },
-        ))
+        Stop::Fail(FbaError::new(self.base + self.end / 8, FbaErrorKind::UnexpectedEnd { expected: what }))
     }
 
     /// Whether the coder has read past the end of the data (and not rewound those reads).
@@ -227,9 +224,7 @@ impl<'a> BitReader<'a> {
         if self.pos >= self.limit {
             return Err(Stop::Fail(FbaError::new(
                 self.base + self.limit / 8,
-                FbaErrorKind::PlaneTooLarge {
-                    limit: self.limit_bytes,
-                },
+                FbaErrorKind::PlaneTooLarge { limit: self.limit_bytes },
             )));
         }
         Ok(())
@@ -291,11 +286,7 @@ impl<'a> BitReader<'a> {
     /// broken stuffing bit is remembered, not reported, because the read may be rewound: it is
     /// reported by [`Self::rewind`] if it survives.
     pub(crate) fn coder_bit(&mut self) -> Result<bool, Stop> {
-        self.ring[self.ring_head] = Saved {
-            pos: self.pos,
-            zrun: self.zrun,
-            violation: self.violation,
-        };
+        self.ring[self.ring_head] = Saved { pos: self.pos, zrun: self.zrun, violation: self.violation };
         self.ring_head = (self.ring_head + 1) % RING;
         self.ring_len = (self.ring_len + 1).min(RING);
         self.check_limit()?;
@@ -348,10 +339,7 @@ impl<'a> BitReader<'a> {
             return Err(self.end_error(what));
         }
         if let Some(at) = self.violation {
-            return Err(Stop::Fail(FbaError::new(
-                self.base + at / 8,
-                FbaErrorKind::Stuffing,
-            )));
+            return Err(Stop::Fail(FbaError::new(self.base + at / 8, FbaErrorKind::Stuffing)));
         }
         Ok(())
     }

@@ -14,10 +14,9 @@ use super::bits::{BitReader, Stop};
 use super::encoder::clamp_weight;
 use super::error::{FbaError, FbaErrorKind};
 use super::syntax::{
-    END_CODE, FIELD_EXPR_INTENSITY1, FIELD_EXPR_INTENSITY2, FIELD_EXPR_SELECT1, FIELD_EXPR_SELECT2,
-    FIELD_LOW, FIELD_VISEME_BLEND, FIELD_VISEME_SELECT1, FIELD_VISEME_SELECT2, MAX_FRAMES,
-    MAX_PLANE_BYTES, OBJECT_START, PLANE_START, PlaneParams, RangeSet, group, high_step, low_step,
-    rate_from_fields, weight_levels,
+    END_CODE, FIELD_EXPR_INTENSITY1, FIELD_EXPR_INTENSITY2, FIELD_EXPR_SELECT1, FIELD_EXPR_SELECT2, FIELD_LOW,
+    FIELD_VISEME_BLEND, FIELD_VISEME_SELECT1, FIELD_VISEME_SELECT2, MAX_FRAMES, MAX_PLANE_BYTES, OBJECT_START,
+    PLANE_START, PlaneParams, RangeSet, group, high_step, low_step, rate_from_fields, weight_levels,
 };
 use crate::model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
 use crate::model::high_level::{MAX_EXPRESSION, MAX_VISEME};
@@ -96,10 +95,7 @@ impl FbaDecoder {
             return Ok(());
         }
         if self.finished {
-            let e = FbaError::new(
-                self.base + self.buf.len() as u64,
-                FbaErrorKind::FedAfterFinish,
-            );
+            let e = FbaError::new(self.base + self.buf.len() as u64, FbaErrorKind::FedAfterFinish);
             self.failed = Some(e.clone());
             return Err(e);
         }
@@ -151,9 +147,7 @@ impl FbaDecoder {
                     // Finished readers never ask for more; this is only a safety net.
                     let e = FbaError::new(
                         self.base + self.buf.len() as u64,
-                        FbaErrorKind::UnexpectedEnd {
-                            expected: "more data",
-                        },
+                        FbaErrorKind::UnexpectedEnd { expected: "more data" },
                     );
                     self.failed = Some(e.clone());
                     return Err(e);
@@ -188,9 +182,7 @@ impl FbaDecoder {
                 if head != code {
                     return Err(Stop::Fail(FbaError::new(
                         offset,
-                        FbaErrorKind::NotAnFbaObject {
-                            found: head.to_vec(),
-                        },
+                        FbaErrorKind::NotAnFbaObject { found: head.to_vec() },
                     )));
                 }
                 self.start += 4;
@@ -199,20 +191,13 @@ impl FbaDecoder {
             }
             Phase::Ended => match data.first() {
                 None => Ok(false),
-                Some(&byte) => Err(Stop::Fail(FbaError::new(
-                    offset,
-                    FbaErrorKind::TrailingData { byte },
-                ))),
+                Some(&byte) => Err(Stop::Fail(FbaError::new(offset, FbaErrorKind::TrailingData { byte }))),
             },
             Phase::Planes => {
-                let mut r =
-                    BitReader::new(data, offset, u64::from(self.bit), self.zrun, self.finished);
+                let mut r = BitReader::new(data, offset, u64::from(self.bit), self.zrun, self.finished);
                 r.set_limit(u64::from(self.bit) + MAX_PLANE_BYTES * 8, MAX_PLANE_BYTES);
                 match peek_start_code(&r)? {
-                    Peek::StartCode {
-                        code: END_CODE,
-                        bits,
-                    } => {
+                    Peek::StartCode { code: END_CODE, bits } => {
                         r.skip_start_code(bits);
                         let pos = r.pos();
                         self.start += (pos / 8) as usize;
@@ -221,21 +206,13 @@ impl FbaDecoder {
                         self.phase = Phase::Ended;
                         return Ok(true);
                     }
-                    Peek::StartCode {
-                        code: PLANE_START,
-                        bits,
-                    } => r.skip_start_code(bits),
+                    Peek::StartCode { code: PLANE_START, bits } => r.skip_start_code(bits),
                     Peek::StartCode { code, bits } => {
                         let at = offset + (u64::from(self.bit) + bits - 32) / 8;
-                        return Err(Stop::Fail(FbaError::new(
-                            at,
-                            FbaErrorKind::UnsupportedStartCode { code },
-                        )));
+                        return Err(Stop::Fail(FbaError::new(at, FbaErrorKind::UnsupportedStartCode { code })));
                     }
                     Peek::Truncated => {
-                        return Err(r.error(FbaErrorKind::UnexpectedEnd {
-                            expected: "end code 0x000001B1",
-                        }));
+                        return Err(r.error(FbaErrorKind::UnexpectedEnd { expected: "end code 0x000001B1" }));
                     }
                     Peek::Data => {}
                 }
@@ -295,11 +272,7 @@ fn peek_start_code(r: &BitReader<'_>) -> Result<Peek, Stop> {
     let mut code = 0u8;
     for i in 0..total {
         let Some(bit) = r.peek_raw(i) else {
-            return if r.finished() {
-                Ok(Peek::Truncated)
-            } else {
-                Err(Stop::More)
-            };
+            return if r.finished() { Ok(Peek::Truncated) } else { Err(Stop::More) };
         };
         let expect = if i == 0 {
             Some(false)
@@ -336,10 +309,7 @@ fn decode_plane(
     let at = r.offset();
     let paramset = r.bits(2, "fba_paramset_mask")? as u8;
     if paramset != 1 {
-        return Err(Stop::Fail(FbaError::new(
-            at,
-            FbaErrorKind::ParamSet { value: paramset },
-        )));
+        return Err(Stop::Fail(FbaError::new(at, FbaErrorKind::ParamSet { value: paramset })));
     }
     let mut fps = st.fps;
     if intra {
@@ -359,9 +329,7 @@ fn decode_plane(
             r.bits(5, "time_code_hours")?;
             r.bits(6, "time_code_minutes")?;
             if !r.bit("time_code marker_bit")? {
-                return Err(r.error(FbaErrorKind::Marker {
-                    what: "the time code's marker_bit",
-                }));
+                return Err(r.error(FbaErrorKind::Marker { what: "the time code's marker_bit" }));
             }
             r.bits(6, "time_code_seconds")?;
         }
@@ -370,9 +338,7 @@ fn decode_plane(
     if r.bit("skip_frames")? {
         loop {
             let chunk = r.bits(4, "number_of_frames_to_skip")?;
-            skip = skip
-                .checked_add(chunk)
-                .ok_or_else(|| r.error(FbaErrorKind::FrameNumberOverflow))?;
+            skip = skip.checked_add(chunk).ok_or_else(|| r.error(FbaErrorKind::FrameNumberOverflow))?;
             if chunk != 15 {
                 break;
             }
@@ -390,15 +356,9 @@ fn decode_plane(
         (frame, Some(params))
     } else {
         let Some(params) = st.params.as_ref() else {
-            return Err(Stop::Fail(FbaError::new(
-                plane_offset,
-                FbaErrorKind::NoIntraPlane,
-            )));
+            return Err(Stop::Fail(FbaError::new(plane_offset, FbaErrorKind::NoIntraPlane)));
         };
-        (
-            decode_data(r, params, Some((models, undo)), &st.prev)?,
-            None,
-        )
+        (decode_data(r, params, Some((models, undo)), &st.prev)?, None)
     };
     let mut frame = frame;
     frame.number = number;
@@ -469,11 +429,7 @@ fn decode_intra_params(r: &mut BitReader<'_>) -> Result<PlaneParams, Stop> {
 /// An error found mid-segment; once the coder has read past the end of finished data, the
 /// truncation is the better explanation.
 fn value_error(r: &BitReader<'_>, kind: FbaErrorKind, what: &'static str) -> Stop {
-    if r.past_end() {
-        r.end_error(what)
-    } else {
-        r.error(kind)
-    }
+    if r.past_end() { r.end_error(what) } else { r.error(kind) }
 }
 
 type PModels<'m> = Option<(&'m mut Models, &'m mut UndoLog)>;
@@ -495,11 +451,7 @@ fn code_selector(
         }
     };
     if !(0..=i64::from(max)).contains(&value) {
-        return Err(value_error(
-            r,
-            FbaErrorKind::ValueOutOfRange { fap, value },
-            "a segment",
-        ));
+        return Err(value_error(r, FbaErrorKind::ValueOutOfRange { fap, value }, "a segment"));
     }
     Ok(value as u8)
 }
@@ -515,9 +467,7 @@ fn code_weight(
 ) -> Result<u8, Stop> {
     let (step, wl) = (high_step(fq), weight_levels(fq));
     Ok(match models {
-        None => {
-            clamp_weight(i64::from(decode_uniform(dec, r, Shape::new(wl as u32 + 1), fap)?) * step)
-        }
+        None => clamp_weight(i64::from(decode_uniform(dec, r, Shape::new(wl as u32 + 1), fap)?) * step),
         Some((m, undo)) => {
             let level = i64::from(m.decode(dec, r, field, fap, undo)?) - wl;
             clamp_weight(i64::from(prev) + level * step)
@@ -533,32 +483,13 @@ fn decode_data(
 ) -> Result<FapFrame, Stop> {
     let fq = params.fap_quant;
     let intra = models.is_none();
-    let mut f = FapFrame {
-        mask: params.mask,
-        ..FapFrame::default()
-    };
+    let mut f = FapFrame { mask: params.mask, ..FapFrame::default() };
     if params.mask.contains(1) {
         let p = prev.viseme;
         let mut dec = ArithDecoder::start(r)?;
         let v = &mut f.viseme;
-        v.select1 = code_selector(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_VISEME_SELECT1,
-            p.select1,
-            MAX_VISEME,
-            1,
-        )?;
-        v.select2 = code_selector(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_VISEME_SELECT2,
-            p.select2,
-            MAX_VISEME,
-            1,
-        )?;
+        v.select1 = code_selector(&mut dec, r, &mut models, FIELD_VISEME_SELECT1, p.select1, MAX_VISEME, 1)?;
+        v.select2 = code_selector(&mut dec, r, &mut models, FIELD_VISEME_SELECT2, p.select2, MAX_VISEME, 1)?;
         v.blend = code_weight(&mut dec, r, &mut models, FIELD_VISEME_BLEND, p.blend, fq, 1)?;
         dec.end(r, "the viseme segment")?;
         v.def = r.bit("viseme_def")?;
@@ -567,42 +498,10 @@ fn decode_data(
         let p = prev.expression;
         let mut dec = ArithDecoder::start(r)?;
         let e = &mut f.expression;
-        e.select1 = code_selector(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_EXPR_SELECT1,
-            p.select1,
-            MAX_EXPRESSION,
-            2,
-        )?;
-        e.intensity1 = code_weight(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_EXPR_INTENSITY1,
-            p.intensity1,
-            fq,
-            2,
-        )?;
-        e.select2 = code_selector(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_EXPR_SELECT2,
-            p.select2,
-            MAX_EXPRESSION,
-            2,
-        )?;
-        e.intensity2 = code_weight(
-            &mut dec,
-            r,
-            &mut models,
-            FIELD_EXPR_INTENSITY2,
-            p.intensity2,
-            fq,
-            2,
-        )?;
+        e.select1 = code_selector(&mut dec, r, &mut models, FIELD_EXPR_SELECT1, p.select1, MAX_EXPRESSION, 2)?;
+        e.intensity1 = code_weight(&mut dec, r, &mut models, FIELD_EXPR_INTENSITY1, p.intensity1, fq, 2)?;
+        e.select2 = code_selector(&mut dec, r, &mut models, FIELD_EXPR_SELECT2, p.select2, MAX_EXPRESSION, 2)?;
+        e.intensity2 = code_weight(&mut dec, r, &mut models, FIELD_EXPR_INTENSITY2, p.intensity2, fq, 2)?;
         dec.end(r, "the expression segment")?;
         e.init_face = r.bit("init_face")?;
         e.def = r.bit("expression_def")?;
@@ -628,11 +527,7 @@ fn decode_data(
             }
         };
         if value.abs() > i64::from(MAX_FAP_VALUE) {
-            return Err(value_error(
-                r,
-                FbaErrorKind::ValueOutOfRange { fap, value },
-                "the FAP segment",
-            ));
+            return Err(value_error(r, FbaErrorKind::ValueOutOfRange { fap, value }, "the FAP segment"));
         }
         if let Some(slot) = f.values.get_mut(i) {
             *slot = value as i32;

@@ -12,10 +12,10 @@ use super::arith::{ArithEncoder, Models, Shape, encode_uniform};
 use super::bits::BitWriter;
 use super::error::FbaEncodeError;
 use super::syntax::{
-    END_CODE, FIELD_EXPR_INTENSITY1, FIELD_EXPR_INTENSITY2, FIELD_EXPR_SELECT1, FIELD_EXPR_SELECT2,
-    FIELD_LOW, FIELD_VISEME_BLEND, FIELD_VISEME_SELECT1, FIELD_VISEME_SELECT2, LOW_COUNT,
-    MAX_FRAMES, MAX_PLANE_BYTES, MAX_V, OBJECT_START, PLANE_START, PlaneParams, RangeSet, group,
-    high_step, low_step, quantize, range_levels, rate_fields, tight_v, weight_levels,
+    END_CODE, FIELD_EXPR_INTENSITY1, FIELD_EXPR_INTENSITY2, FIELD_EXPR_SELECT1, FIELD_EXPR_SELECT2, FIELD_LOW,
+    FIELD_VISEME_BLEND, FIELD_VISEME_SELECT1, FIELD_VISEME_SELECT2, LOW_COUNT, MAX_FRAMES, MAX_PLANE_BYTES, MAX_V,
+    OBJECT_START, PLANE_START, PlaneParams, RangeSet, group, high_step, low_step, qp, quantize, range_levels,
+    rate_fields, tight_v, weight_levels,
 };
 use crate::model::frame::FapFrame;
 use crate::model::high_level::{Expression, MAX_EXPRESSION, MAX_INTENSITY, MAX_VISEME, Viseme};
@@ -63,23 +63,14 @@ fn validate(frames: &[FapFrame], fq: u8) -> Result<Vec<FapFrame>, FbaEncodeError
         let mut f = *frame;
         f.normalize();
         if prev.is_some_and(|p| f.number <= p) {
-            return Err(FbaEncodeError::FrameOrder {
-                frame: index,
-                number: f.number,
-            });
+            return Err(FbaEncodeError::FrameOrder { frame: index, number: f.number });
         }
         prev = Some(f.number);
         if f.mask.contains(1) && !f.viseme.is_valid() {
-            return Err(FbaEncodeError::HighLevel {
-                frame: index,
-                fap: 1,
-            });
+            return Err(FbaEncodeError::HighLevel { frame: index, fap: 1 });
         }
         if f.mask.contains(2) && !f.expression.is_valid() {
-            return Err(FbaEncodeError::HighLevel {
-                frame: index,
-                fap: 2,
-            });
+            return Err(FbaEncodeError::HighLevel { frame: index, fap: 2 });
         }
         for fap in f.mask.iter().filter(|&n| n >= 3) {
             let value = value(&f, fap);
@@ -88,12 +79,7 @@ fn validate(frames: &[FapFrame], fq: u8) -> Result<Vec<FapFrame>, FbaEncodeError
             if quantize(value, q).abs() > most {
                 // The largest magnitude that still quantises to `most`.
                 let limit = most * q + q - 1 - q / 2;
-                return Err(FbaEncodeError::ValueOutOfRange {
-                    frame: index,
-                    fap,
-                    value: value as i32,
-                    limit,
-                });
+                return Err(FbaEncodeError::ValueOutOfRange { frame: index, fap, value: value as i32, limit });
             }
         }
         out.push(f);
@@ -118,15 +104,22 @@ fn group_end(frames: &[FapFrame], start: usize, fq: u8, intra_interval: u32) -> 
         if cur.mask != mask {
             break;
         }
-        // Lossless P planes must carry the exact change; a change beyond the widest P range
-        // starts a new group (lossy planes clamp instead, and the closed loop catches up).
-        if fq == 0 {
-            let fits = mask.iter().filter(|&n| n >= 3).all(|fap| {
-                (value(cur, fap) - value(prev, fap)).abs() <= range_levels(MAX_V, fap, fq)
-            });
-            if !fits {
-                break;
+        // P planes must carry the change: one beyond the widest P range starts a new group. Lossless
+        // planes need the exact change; lossy ones its level, measured from the reconstruction,
+        // which is off by at most half a step (hence the extra step of margin). Clamping instead
+        // would break the error bound for as long as the closed loop takes to catch up.
+        let fits = mask.iter().filter(|&n| n >= 3).all(|fap| {
+            let change = (value(cur, fap) - value(prev, fap)).abs();
+            let widest = range_levels(MAX_V, fap, fq);
+            if fq == 0 {
+                change <= widest
+            } else {
+                let q = i64::from(qp(fap)) * i64::from(fq);
+                change + q <= widest * q
             }
+        });
+        if !fits {
+            break;
         }
         end += 1;
     }
@@ -143,12 +136,7 @@ struct Needs {
 }
 
 fn needs(gop: &[FapFrame], params: &PlaneParams) -> Needs {
-    let mut n = Needs {
-        i_max: [0; LOW_COUNT],
-        i_min: [0; LOW_COUNT],
-        p_max: [0; LOW_COUNT],
-        p_min: [0; LOW_COUNT],
-    };
+    let mut n = Needs { i_max: [0; LOW_COUNT], i_min: [0; LOW_COUNT], p_max: [0; LOW_COUNT], p_min: [0; LOW_COUNT] };
     let Some(first) = gop.first() else { return n };
     for fap in low_faps(params) {
         let i = usize::from(fap) - 3;
@@ -274,11 +262,7 @@ fn write_group(
     index: usize,
 ) -> Result<(), FbaEncodeError> {
     let mut models = Models::new(params.p_alphabets());
-    let mut recon = Recon {
-        low: [0; LOW_COUNT],
-        viseme: Viseme::default(),
-        expression: Expression::default(),
-    };
+    let mut recon = Recon { low: [0; LOW_COUNT], viseme: Viseme::default(), expression: Expression::default() };
     for (j, frame) in gop.iter().enumerate() {
         let start = w.bit_len();
         // validate() made numbers increase, so the skip is never negative.
@@ -330,13 +314,7 @@ fn write_header(w: &mut BitWriter, intra: bool, rate: Option<RateFields>, skip: 
     }
 }
 
-fn write_intra_header(
-    w: &mut BitWriter,
-    frame: &FapFrame,
-    params: &PlaneParams,
-    rate: RateFields,
-    skip: u32,
-) {
+fn write_intra_header(w: &mut BitWriter, frame: &FapFrame, params: &PlaneParams, rate: RateFields, skip: u32) {
     w.start_code(PLANE_START);
     write_header(w, true, Some(rate), skip);
     w.put_bits(u32::from(params.fap_quant), 5);
@@ -359,8 +337,7 @@ fn write_intra_header(
     w.put(false); // fba_suggested_gender
     w.put(false); // coding_type: predictive
     let defaults = PlaneParams::new(params.fap_quant, params.mask);
-    let flags = RangeSet::ALL
-        .map(|set| low_faps(params).any(|fap| params.get(set, fap) != defaults.get(set, fap)));
+    let flags = RangeSet::ALL.map(|set| low_faps(params).any(|fap| params.get(set, fap) != defaults.get(set, fap)));
     for &flag in &flags {
         w.put(flag);
     }
@@ -395,33 +372,9 @@ fn write_data(
         let v = frame.viseme;
         let r = &mut recon.viseme;
         let mut enc = ArithEncoder::new();
-        selector(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_VISEME_SELECT1,
-            v.select1,
-            &mut r.select1,
-            MAX_VISEME,
-        );
-        selector(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_VISEME_SELECT2,
-            v.select2,
-            &mut r.select2,
-            MAX_VISEME,
-        );
-        weight(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_VISEME_BLEND,
-            v.blend,
-            &mut r.blend,
-            (step, wl),
-        );
+        selector(&mut enc, w, models.as_deref_mut(), FIELD_VISEME_SELECT1, v.select1, &mut r.select1, MAX_VISEME);
+        selector(&mut enc, w, models.as_deref_mut(), FIELD_VISEME_SELECT2, v.select2, &mut r.select2, MAX_VISEME);
+        weight(&mut enc, w, models.as_deref_mut(), FIELD_VISEME_BLEND, v.blend, &mut r.blend, (step, wl));
         enc.flush(w);
         w.put(v.def);
         r.def = v.def;
@@ -430,42 +383,10 @@ fn write_data(
         let e = frame.expression;
         let r = &mut recon.expression;
         let mut enc = ArithEncoder::new();
-        selector(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_EXPR_SELECT1,
-            e.select1,
-            &mut r.select1,
-            MAX_EXPRESSION,
-        );
-        weight(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_EXPR_INTENSITY1,
-            e.intensity1,
-            &mut r.intensity1,
-            (step, wl),
-        );
-        selector(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_EXPR_SELECT2,
-            e.select2,
-            &mut r.select2,
-            MAX_EXPRESSION,
-        );
-        weight(
-            &mut enc,
-            w,
-            models.as_deref_mut(),
-            FIELD_EXPR_INTENSITY2,
-            e.intensity2,
-            &mut r.intensity2,
-            (step, wl),
-        );
+        selector(&mut enc, w, models.as_deref_mut(), FIELD_EXPR_SELECT1, e.select1, &mut r.select1, MAX_EXPRESSION);
+        weight(&mut enc, w, models.as_deref_mut(), FIELD_EXPR_INTENSITY1, e.intensity1, &mut r.intensity1, (step, wl));
+        selector(&mut enc, w, models.as_deref_mut(), FIELD_EXPR_SELECT2, e.select2, &mut r.select2, MAX_EXPRESSION);
+        weight(&mut enc, w, models.as_deref_mut(), FIELD_EXPR_INTENSITY2, e.intensity2, &mut r.intensity2, (step, wl));
         enc.flush(w);
         w.put(e.init_face);
         w.put(e.def);
@@ -485,12 +406,7 @@ fn write_data(
             None => {
                 // validate() and choose_params() made the level fit.
                 let level = quantize(value(frame, fap), q).clamp(min, max);
-                encode_uniform(
-                    &mut enc,
-                    w,
-                    Shape::new(params.alphabet(fap, true)),
-                    (level - min) as u32,
-                );
+                encode_uniform(&mut enc, w, Shape::new(params.alphabet(fap, true)), (level - min) as u32);
                 recon.low[i] = level * q;
             }
             Some(m) => {
@@ -515,12 +431,7 @@ fn selector(
 ) {
     match models {
         None => encode_uniform(enc, w, Shape::new(u32::from(max) + 1), u32::from(x)),
-        Some(m) => m.encode(
-            enc,
-            w,
-            field,
-            (i64::from(x) - i64::from(*recon) + i64::from(max)) as u32,
-        ),
+        Some(m) => m.encode(enc, w, field, (i64::from(x) - i64::from(*recon) + i64::from(max)) as u32),
     }
     *recon = x;
 }

@@ -111,11 +111,7 @@ impl fmt::Display for FbaError {
                 write!(f, "expected {expected}, found end of data")
             }
             FbaErrorKind::NotAnFbaObject { found } => {
-                write!(
-                    f,
-                    "expected fba_object_start_code 0x000001BA, found {}",
-                    hex_bytes(found)
-                )
+                write!(f, "expected fba_object_start_code 0x000001BA, found {}", hex_bytes(found))
             }
             FbaErrorKind::UnsupportedStartCode { code } => {
                 let what = match code {
@@ -135,21 +131,11 @@ impl fmt::Display for FbaError {
                 write!(f, "expected the stuffing bit 1 after 22 zero bits, found 0")
             }
             FbaErrorKind::ParamSet { value } => {
-                let why = if *value == 0 {
-                    "no parameters"
-                } else {
-                    "BAPs, not supported"
-                };
-                write!(
-                    f,
-                    "expected fba_paramset_mask 1 (FAPs), found {value} ({why})"
-                )
+                let why = if *value == 0 { "no parameters" } else { "BAPs, not supported" };
+                write!(f, "expected fba_paramset_mask 1 (FAPs), found {value} ({why})")
             }
             FbaErrorKind::DctNotSupported => {
-                write!(
-                    f,
-                    "expected coding_type 0 (predictive), found 1 (DCT segment mode not supported)"
-                )
+                write!(f, "expected coding_type 0 (predictive), found 1 (DCT segment mode not supported)")
             }
             FbaErrorKind::NoIntraPlane => write!(f, "expected an I plane first, found a P plane"),
             FbaErrorKind::NoFrameRate => {
@@ -157,38 +143,22 @@ impl fmt::Display for FbaError {
             }
             FbaErrorKind::ZeroFrameRate => write!(f, "expected a frame rate above 0, found 0"),
             FbaErrorKind::FrameNumberOverflow => {
-                write!(
-                    f,
-                    "expected a frame number up to {}, found a larger skip",
-                    u32::MAX
-                )
+                write!(f, "expected a frame number up to {}, found a larger skip", u32::MAX)
             }
             FbaErrorKind::TooManyFrames { limit } => {
                 write!(f, "expected at most {limit} planes, found more")
             }
             FbaErrorKind::PlaneTooLarge { limit } => {
-                write!(
-                    f,
-                    "expected a plane of at most {limit} bytes, found a longer one"
-                )
+                write!(f, "expected a plane of at most {limit} bytes, found a longer one")
             }
             FbaErrorKind::SymbolOutOfRange { fap } => {
-                write!(
-                    f,
-                    "expected a FAP{fap} symbol inside its alphabet, found one beyond it"
-                )
+                write!(f, "expected a FAP{fap} symbol inside its alphabet, found one beyond it")
             }
             FbaErrorKind::ValueOutOfRange { fap, value } => {
-                write!(
-                    f,
-                    "expected a FAP{fap} value inside its range, found {value}"
-                )
+                write!(f, "expected a FAP{fap} value inside its range, found {value}")
             }
             FbaErrorKind::TrailingData { byte } => {
-                write!(
-                    f,
-                    "expected end of data after the end code, found byte 0x{byte:02X}"
-                )
+                write!(f, "expected end of data after the end code, found byte 0x{byte:02X}")
             }
             FbaErrorKind::FedAfterFinish => {
                 write!(f, "expected no input after finish(), found more")
@@ -265,31 +235,16 @@ impl fmt::Display for FbaEncodeError {
             ),
             FbaEncodeError::TooManyFrames { limit } => write!(f, "more than {limit} frames"),
             FbaEncodeError::FrameOrder { frame, number } => {
-                write!(
-                    f,
-                    "frame {frame}: number {number} is not above the previous frame's"
-                )
+                write!(f, "frame {frame}: number {number} is not above the previous frame's")
             }
             FbaEncodeError::HighLevel { frame, fap } => {
-                write!(
-                    f,
-                    "frame {frame}: FAP{fap} has a field outside its coding range"
-                )
+                write!(f, "frame {frame}: FAP{fap} has a field outside its coding range")
             }
-            FbaEncodeError::ValueOutOfRange {
-                frame,
-                fap,
-                value,
-                limit,
-            } => write!(
-                f,
-                "frame {frame}: FAP{fap} value {value} is outside the FBA range (±{limit} at this fap_quant)"
-            ),
+            FbaEncodeError::ValueOutOfRange { frame, fap, value, limit } => {
+                write!(f, "frame {frame}: FAP{fap} value {value} is outside the FBA range (±{limit} at this fap_quant)")
+            }
             FbaEncodeError::PlaneTooLarge { frame } => {
-                write!(
-                    f,
-                    "frame {frame}: the plane would exceed the 1 MiB plane limit (frame-number gap too large)"
-                )
+                write!(f, "frame {frame}: the plane would exceed the 1 MiB plane limit (frame-number gap too large)")
             }
         }
     }

@@ -55,11 +55,7 @@ pub struct FbaOptions {
 
 impl Default for FbaOptions {
     fn default() -> Self {
-        FbaOptions {
-            fap_quant: 0,
-            fps: FrameRate::per_second(25),
-            intra_interval: 250,
-        }
+        FbaOptions { fap_quant: 0, fps: FrameRate::per_second(25), intra_interval: 250 }
     }
 }
 
@@ -83,11 +79,7 @@ pub fn decode(bytes: &[u8]) -> Result<FbaStream, FbaError> {
     while let Some(f) = d.next_frame() {
         frames.push(f);
     }
-    Ok(FbaStream {
-        fps: d.fps().unwrap_or(FrameRate::per_second(25)),
-        fap_quant: d.fap_quant().unwrap_or(0),
-        frames,
-    })
+    Ok(FbaStream { fps: d.fps().unwrap_or(FrameRate::per_second(25)), fap_quant: d.fap_quant().unwrap_or(0), frames })
 }
 
 #[cfg(test)]

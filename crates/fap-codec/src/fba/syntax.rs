@@ -47,11 +47,7 @@ pub(crate) fn quantize(x: i64, q: i64) -> i64 {
 
 /// The step of low-level FAP `fap` (3..=68): `QP·fap_quant`, or 1 (raw values) when `fap_quant` is 0.
 pub(crate) fn low_step(fap: u8, fap_quant: u8) -> i64 {
-    if fap_quant == 0 {
-        1
-    } else {
-        i64::from(qp(fap)) * i64::from(fap_quant)
-    }
+    if fap_quant == 0 { 1 } else { i64::from(qp(fap)) * i64::from(fap_quant) }
 }
 
 /// The step of viseme_blend and the expression intensities: `fap_quant`, or 1 when it is 0.
@@ -70,21 +66,15 @@ fn ceil_div(a: i64, b: i64) -> i64 {
     (a + b - 1) / b
 }
 
-fn qp(fap: u8) -> u16 {
-    FAP_TABLE
-        .get(usize::from(fap).wrapping_sub(1))
-        .map_or(1, |i| i.quant_step)
+pub(crate) fn qp(fap: u8) -> u16 {
+    FAP_TABLE.get(usize::from(fap).wrapping_sub(1)).map_or(1, |i| i.quant_step)
 }
 
 /// The bound in levels of a range of `v·60` quantised units: `ceil(60v / fap_quant)`, or
 /// `60v·QP` raw values when `fap_quant` is 0.
 pub(crate) fn range_levels(v: u8, fap: u8, fap_quant: u8) -> i64 {
     let units = i64::from(v) * RANGE_DELTA;
-    if fap_quant == 0 {
-        units * i64::from(qp(fap))
-    } else {
-        ceil_div(units, i64::from(fap_quant))
-    }
+    if fap_quant == 0 { units * i64::from(qp(fap)) } else { ceil_div(units, i64::from(fap_quant)) }
 }
 
 /// The smallest multiplier whose range holds `need` levels, if one ≤ 31 does.
@@ -102,12 +92,7 @@ pub(crate) enum RangeSet {
 }
 
 impl RangeSet {
-    pub(crate) const ALL: [RangeSet; 4] = [
-        RangeSet::IMax,
-        RangeSet::IMin,
-        RangeSet::PMax,
-        RangeSet::PMin,
-    ];
+    pub(crate) const ALL: [RangeSet; 4] = [RangeSet::IMax, RangeSet::IMin, RangeSet::PMax, RangeSet::PMin];
 }
 
 /// The parameters an I plane sets and the P planes after it keep: quantiser, mask and ranges.
@@ -135,10 +120,7 @@ impl PlaneParams {
     }
 
     pub(crate) fn get(&self, set: RangeSet, fap: u8) -> u8 {
-        self.v[set as usize]
-            .get(usize::from(fap).wrapping_sub(3))
-            .copied()
-            .unwrap_or(0)
+        self.v[set as usize].get(usize::from(fap).wrapping_sub(3)).copied().unwrap_or(0)
     }
 
     pub(crate) fn set(&mut self, set: RangeSet, fap: u8, v: u8) {
@@ -149,16 +131,9 @@ impl PlaneParams {
 
     /// `(min, max)` levels of FAP `fap` in I planes (`intra`) or P planes.
     pub(crate) fn bounds(&self, fap: u8, intra: bool) -> (i64, i64) {
-        let (max, min) = if intra {
-            (RangeSet::IMax, RangeSet::IMin)
-        } else {
-            (RangeSet::PMax, RangeSet::PMin)
-        };
+        let (max, min) = if intra { (RangeSet::IMax, RangeSet::IMin) } else { (RangeSet::PMax, RangeSet::PMin) };
         let q = self.fap_quant;
-        (
-            -range_levels(self.get(min, fap), fap, q),
-            range_levels(self.get(max, fap), fap, q),
-        )
+        (-range_levels(self.get(min, fap), fap, q), range_levels(self.get(max, fap), fap, q))
     }
 
     /// The alphabet size of FAP `fap`.
@@ -179,22 +154,14 @@ impl PlaneParams {
             2 * u32::from(MAX_EXPRESSION) + 1,
             2 * w + 1,
         ];
-        sizes.extend((3..=68u8).map(|fap| {
-            if self.mask.contains(fap) {
-                self.alphabet(fap, false)
-            } else {
-                1
-            }
-        }));
+        sizes.extend((3..=68u8).map(|fap| if self.mask.contains(fap) { self.alphabet(fap, false) } else { 1 }));
         sizes
     }
 }
 
 /// `ceil(range / 60)`.
 pub(crate) fn default_v(range: u16) -> u8 {
-    u8::try_from(ceil_div(i64::from(range), RANGE_DELTA))
-        .unwrap_or(MAX_V)
-        .min(MAX_V)
+    u8::try_from(ceil_div(i64::from(range), RANGE_DELTA)).unwrap_or(MAX_V).min(MAX_V)
 }
 
 /// The FAP numbers of group `g` (0..10; empty beyond).
@@ -235,16 +202,9 @@ pub(crate) fn rate_from_fields(frame_rate: u8, seconds: u8, offset: bool) -> Opt
     if k == 0 {
         return None;
     }
-    let (n, d) = if offset {
-        (k * 1000, 16 * 1001)
-    } else {
-        (k, 16)
-    };
+    let (n, d) = if offset { (k * 1000, 16 * 1001) } else { (k, 16) };
     let g = gcd(n, d);
-    Some(FrameRate {
-        numerator: n / g,
-        denominator: d / g,
-    })
+    Some(FrameRate { numerator: n / g, denominator: d / g })
 }
 
 fn gcd(mut a: u32, mut b: u32) -> u32 {
@@ -292,10 +252,7 @@ mod tests {
 
     #[test]
     fn frame_rates_map_to_fields_exactly() {
-        let f = |n, d| FrameRate {
-            numerator: n,
-            denominator: d,
-        };
+        let f = |n, d| FrameRate { numerator: n, denominator: d };
         assert_eq!(rate_fields(f(25, 1)), Some((25, 0, false)));
         assert_eq!(rate_fields(f(25, 2)), Some((12, 8, false)));
         assert_eq!(rate_fields(f(30000, 1001)), Some((30, 0, true)));

@@ -22,10 +22,7 @@ impl Rng {
 /// A smooth random walk over `mask`, with FAP1/FAP2 when the mask has them.
 fn walk(rng: &mut Rng, mask: FapMask, len: usize, first: u32, amplitude: i64) -> Vec<FapFrame> {
     let mut frames = Vec::new();
-    let mut cur = FapFrame {
-        mask,
-        ..FapFrame::default()
-    };
+    let mut cur = FapFrame { mask, ..FapFrame::default() };
     let mut number = first;
     for _ in 0..len {
         for fap in mask.iter().filter(|&n| n >= 3) {
@@ -84,11 +81,7 @@ fn lossless_round_trip_of_random_walks() {
         let frames = walk(&mut rng, mask, 60, 7, amp);
         let bytes = encode(&frames, &FbaOptions::default()).unwrap();
         let s = decode(&bytes).unwrap();
-        assert_eq!(
-            s.frames,
-            expected(&frames, FrameRate::per_second(25)),
-            "{mask:?}"
-        );
+        assert_eq!(s.frames, expected(&frames, FrameRate::per_second(25)), "{mask:?}");
     }
 }
 
@@ -100,11 +93,7 @@ fn lossy_ok(input: &[FapFrame], output: &[FapFrame], fap_quant: u8) {
             let qp = i32::from(crate::FAP_TABLE[usize::from(fap) - 1].quant_step);
             let bound = qp * i32::from(fap_quant) / 2;
             let e = (a.get(fap).unwrap() - b.get(fap).unwrap()).abs();
-            assert!(
-                e <= bound,
-                "frame {} FAP{fap}: error {e} above {bound}",
-                a.number
-            );
+            assert!(e <= bound, "frame {} FAP{fap}: error {e} above {bound}", a.number);
         }
         let half = i32::from(fap_quant) / 2;
         if a.mask.contains(1) {
@@ -116,10 +105,7 @@ fn lossy_ok(input: &[FapFrame], output: &[FapFrame], fap_quant: u8) {
         }
         if a.mask.contains(2) {
             let (x, y) = (a.expression, b.expression);
-            assert_eq!(
-                (x.select1, x.select2, x.init_face, x.def),
-                (y.select1, y.select2, y.init_face, y.def)
-            );
+            assert_eq!((x.select1, x.select2, x.init_face, x.def), (y.select1, y.select2, y.init_face, y.def));
             assert!((i32::from(x.intensity1) - i32::from(y.intensity1)).abs() <= half);
             assert!((i32::from(x.intensity2) - i32::from(y.intensity2)).abs() <= half);
         }
@@ -132,11 +118,7 @@ fn quantised_round_trips_stay_within_half_a_step_without_drift() {
     for fap_quant in [1u8, 2, 3, 7, 16, 31] {
         for mask in [FapMask::ALL, FapMask::from_bits(0xFFFF_0000_0003)] {
             let frames = walk(&mut rng, mask, 120, 0, 20);
-            let options = FbaOptions {
-                fap_quant,
-                intra_interval: 1000,
-                ..FbaOptions::default()
-            };
+            let options = FbaOptions { fap_quant, intra_interval: 1000, ..FbaOptions::default() };
             let bytes = encode(&frames, &options).unwrap();
             let s = decode(&bytes).unwrap();
             assert_eq!(s.fap_quant, fap_quant);
@@ -154,35 +136,15 @@ fn i_planes_come_with_mask_changes_and_the_intra_interval() {
     let mut rng = Rng(3);
     let mask = FapMask::from_bits(0b111 << 2);
     let mut frames = walk(&mut rng, mask, 10, 0, 5);
-    let options = FbaOptions {
-        intra_interval: 3,
-        ..FbaOptions::default()
-    };
-    assert_eq!(
-        count_plane_start_codes(&encode(&frames, &options).unwrap()),
-        4,
-        "0, 3, 6, 9"
-    );
+    let options = FbaOptions { intra_interval: 3, ..FbaOptions::default() };
+    assert_eq!(count_plane_start_codes(&encode(&frames, &options).unwrap()), 4, "0, 3, 6, 9");
     frames[5].mask.set(40, true);
     frames[5].values[39] = 8;
     let bytes = encode(&frames, &options).unwrap();
-    assert_eq!(
-        count_plane_start_codes(&bytes),
-        5,
-        "0, 3, 5 (new mask), 6 (old mask), 9"
-    );
-    assert_eq!(
-        decode(&bytes).unwrap().frames,
-        expected(&frames, FrameRate::per_second(25))
-    );
-    let every = FbaOptions {
-        intra_interval: 1,
-        ..FbaOptions::default()
-    };
-    assert_eq!(
-        count_plane_start_codes(&encode(&frames, &every).unwrap()),
-        10
-    );
+    assert_eq!(count_plane_start_codes(&bytes), 5, "0, 3, 5 (new mask), 6 (old mask), 9");
+    assert_eq!(decode(&bytes).unwrap().frames, expected(&frames, FrameRate::per_second(25)));
+    let every = FbaOptions { intra_interval: 1, ..FbaOptions::default() };
+    assert_eq!(count_plane_start_codes(&encode(&frames, &every).unwrap()), 10);
 }
 
 #[test]
@@ -194,31 +156,18 @@ fn lossless_jumps_beyond_the_widest_p_range_start_an_i_plane() {
     b.set(3, 1800 * 4);
     let bytes = encode(&[a, b], &FbaOptions::default()).unwrap();
     assert_eq!(count_plane_start_codes(&bytes), 2);
-    assert_eq!(
-        decode(&bytes).unwrap().frames,
-        expected(&[a, b], FrameRate::per_second(25))
-    );
+    assert_eq!(decode(&bytes).unwrap().frames, expected(&[a, b], FrameRate::per_second(25)));
 }
 
 #[test]
 fn lossy_jumps_beyond_the_widest_p_range_clamp_and_recover() {
     let mut frames = Vec::new();
     for n in 0..6u32 {
-        let mut f = FapFrame {
-            number: n,
-            ..FapFrame::default()
-        };
+        let mut f = FapFrame { number: n, ..FapFrame::default() };
         f.set(3, if n == 0 { -1800 * 4 } else { 1800 * 4 });
         frames.push(f);
     }
-    let bytes = encode(
-        &frames,
-        &FbaOptions {
-            fap_quant: 1,
-            ..FbaOptions::default()
-        },
-    )
-    .unwrap();
+    let bytes = encode(&frames, &FbaOptions { fap_quant: 1, ..FbaOptions::default() }).unwrap();
     assert_eq!(count_plane_start_codes(&bytes), 1);
     let s = decode(&bytes).unwrap();
     // 3600 levels do not fit ±1860: frame 1 falls short, frame 2 catches up.
@@ -238,20 +187,11 @@ fn frame_numbers_and_rates_survive_exactly() {
     frames[4].number = frames[3].number + 31;
     for fps in [
         FrameRate::per_second(25),
-        FrameRate {
-            numerator: 30000,
-            denominator: 1001,
-        },
-        FrameRate {
-            numerator: 25,
-            denominator: 2,
-        },
+        FrameRate { numerator: 30000, denominator: 1001 },
+        FrameRate { numerator: 25, denominator: 2 },
         FrameRate::per_second(255),
     ] {
-        let options = FbaOptions {
-            fps,
-            ..FbaOptions::default()
-        };
+        let options = FbaOptions { fps, ..FbaOptions::default() };
         let s = decode(&encode(&frames, &options).unwrap()).unwrap();
         assert_eq!(s.fps, fps);
         assert_eq!(s.frames, expected(&frames, fps));
@@ -264,10 +204,7 @@ fn long_zero_runs_are_stuffed_and_decode() {
     // of the coder's interval: a long run of zero bits.
     let mut frames = Vec::new();
     for n in 0..4u32 {
-        let mut f = FapFrame {
-            number: n * 3,
-            ..FapFrame::default()
-        };
+        let mut f = FapFrame { number: n * 3, ..FapFrame::default() };
         for fap in 3..=68u8 {
             let info = &crate::FAP_TABLE[usize::from(fap) - 1];
             let top = i32::from(syntax::default_v(info.i_range)) * 60;
@@ -276,17 +213,10 @@ fn long_zero_runs_are_stuffed_and_decode() {
         frames.push(f);
     }
     for fap_quant in [0, 1, 5] {
-        let options = FbaOptions {
-            fap_quant,
-            intra_interval: 1,
-            ..FbaOptions::default()
-        };
+        let options = FbaOptions { fap_quant, intra_interval: 1, ..FbaOptions::default() };
         let bytes = encode(&frames, &options).unwrap();
         let bits: String = bytes.iter().map(|b| format!("{b:08b}")).collect();
-        assert!(
-            bits.contains(&format!("1{}1", "0".repeat(22))),
-            "stuffing happened at fap_quant {fap_quant}"
-        );
+        assert!(bits.contains(&format!("1{}1", "0".repeat(22))), "stuffing happened at fap_quant {fap_quant}");
         assert!(only_start_codes_hold_23_zeros(&bytes));
         let s = decode(&bytes).unwrap();
         lossy_ok(&frames, &s.frames, fap_quant);
@@ -303,11 +233,7 @@ fn only_start_codes_hold_23_zeros(bytes: &[u8]) -> bool {
             run += 1;
             continue;
         }
-        if run >= 23
-            && !(i % 8 == 7
-                && bytes[i / 8] == 1
-                && matches!(bytes.get(i / 8 + 1), Some(0xBA | 0xBB | 0xB1)))
-        {
+        if run >= 23 && !(i % 8 == 7 && bytes[i / 8] == 1 && matches!(bytes.get(i / 8 + 1), Some(0xBA | 0xBB | 0xB1))) {
             return false;
         }
         run = 0;
@@ -320,11 +246,7 @@ fn chunked(bytes: &[u8], chunk: usize) -> (Vec<FapFrame>, Result<(), FbaError>) 
     let mut d = FbaDecoder::new();
     let mut frames = Vec::new();
     let mut result = Ok(());
-    for piece in bytes.chunks(if chunk == 0 {
-        bytes.len().max(1)
-    } else {
-        chunk
-    }) {
+    for piece in bytes.chunks(if chunk == 0 { bytes.len().max(1) } else { chunk }) {
         result = d.feed(piece);
         if result.is_err() {
             break;
@@ -344,15 +266,7 @@ fn chunking_never_changes_the_result() {
     let mut rng = Rng(11);
     let frames = walk(&mut rng, FapMask::ALL, 12, 2, 10);
     for fap_quant in [0, 3] {
-        let bytes = encode(
-            &frames,
-            &FbaOptions {
-                fap_quant,
-                intra_interval: 5,
-                ..FbaOptions::default()
-            },
-        )
-        .unwrap();
+        let bytes = encode(&frames, &FbaOptions { fap_quant, intra_interval: 5, ..FbaOptions::default() }).unwrap();
         let whole = chunked(&bytes, 0);
         assert!(whole.1.is_ok());
         for chunk in [1, 2, 3, 5, 64] {
@@ -375,13 +289,7 @@ fn pack(bits: &str) -> Vec<u8> {
         .filter(|b| *b == b'0' || *b == b'1')
         .map(|b| b - b'0')
         .collect();
-    bits.chunks(8)
-        .map(|c| {
-            c.iter()
-                .enumerate()
-                .fold(0u8, |acc, (i, b)| acc | (b << (7 - i)))
-        })
-        .collect()
+    bits.chunks(8).map(|c| c.iter().enumerate().fold(0u8, |acc, (i, b)| acc | (b << (7 - i)))).collect()
 }
 
 fn pack_len(bits: &str) -> usize {
@@ -414,10 +322,7 @@ fn hand_built_stream_decodes_to_the_expected_frame() {
     bytes.extend([0, 0, 1, 0xB1]);
     assert_eq!(
         bytes,
-        [
-            0, 0, 1, 0xBA, 0x7F, 0, 0, 1, 0xBB, 0xB1, 0x90, 0x1E, 0x92, 0x49, 0x24, 0xB1, 0x00,
-            0x71, 0, 0, 1, 0xB1
-        ]
+        [0, 0, 1, 0xBA, 0x7F, 0, 0, 1, 0xBB, 0xB1, 0x90, 0x1E, 0x92, 0x49, 0x24, 0xB1, 0x00, 0x71, 0, 0, 1, 0xB1]
     );
     let s = decode(&bytes).unwrap();
     let mut want = FapFrame::default();
@@ -425,17 +330,7 @@ fn hand_built_stream_decodes_to_the_expected_frame() {
     assert_eq!(s.frames, vec![want]);
     assert_eq!((s.fps, s.fap_quant), (FrameRate::per_second(25), 30));
     // The encoder keeps the default range here (new ranges would cost 23 bits each).
-    assert_eq!(
-        encode(
-            &[want],
-            &FbaOptions {
-                fap_quant: 30,
-                ..FbaOptions::default()
-            }
-        )
-        .unwrap(),
-        bytes
-    );
+    assert_eq!(encode(&[want], &FbaOptions { fap_quant: 30, ..FbaOptions::default() }).unwrap(), bytes);
 }
 
 fn plane_error(plane_bits: &str) -> FbaError {
@@ -450,19 +345,9 @@ fn plane_error(plane_bits: &str) -> FbaError {
 #[test]
 fn unsupported_and_broken_planes_are_reported_with_their_offset() {
     let e = plane_error("1 10 1");
-    assert_eq!(
-        (e.offset, &e.kind),
-        (9, &FbaErrorKind::ParamSet { value: 2 })
-    );
-    assert!(
-        e.to_string()
-            .starts_with("byte 9: expected fba_paramset_mask 1 (FAPs), found 2"),
-        "{e}"
-    );
-    assert_eq!(
-        plane_error("1 00 1").kind,
-        FbaErrorKind::ParamSet { value: 0 }
-    );
+    assert_eq!((e.offset, &e.kind), (9, &FbaErrorKind::ParamSet { value: 2 }));
+    assert!(e.to_string().starts_with("byte 9: expected fba_paramset_mask 1 (FAPs), found 2"), "{e}");
+    assert_eq!(plane_error("1 00 1").kind, FbaErrorKind::ParamSet { value: 0 });
     let dct = TINY_PLANE.replace("0 0                              # fba", "0 1 # fba");
     let e = plane_error(&dct);
     assert_eq!(e.kind, FbaErrorKind::DctNotSupported);
@@ -473,33 +358,17 @@ fn unsupported_and_broken_planes_are_reported_with_their_offset() {
     let zero_rate = TINY_PLANE.replace("00011001", "00000000");
     assert_eq!(plane_error(&zero_rate).kind, FbaErrorKind::ZeroFrameRate);
     let marker = TINY_PLANE.replace("1 01 1000", "0 01 1000");
-    assert_eq!(
-        plane_error(&marker).kind,
-        FbaErrorKind::Marker { what: "marker_bit" }
-    );
+    assert_eq!(plane_error(&marker).kind, FbaErrorKind::Marker { what: "marker_bit" });
     let e = FbaDecoder::new().feed(b"2.1 anger 25 108\r\n").unwrap_err();
-    assert_eq!(
-        e.kind,
-        FbaErrorKind::NotAnFbaObject {
-            found: b"2.1 ".to_vec()
-        }
-    );
+    assert_eq!(e.kind, FbaErrorKind::NotAnFbaObject { found: b"2.1 ".to_vec() });
     assert_eq!(
         decode(&[]).unwrap_err().to_string(),
         "byte 0: expected fba_object_start_code 0x000001BA, found end of data"
     );
     let e = decode(&[0, 0, 1, 0xBA, 0x7F, 0, 0, 1, 0xBC]).unwrap_err();
-    assert_eq!(
-        (e.offset, e.kind),
-        (5, FbaErrorKind::UnsupportedStartCode { code: 0xBC })
-    );
+    assert_eq!((e.offset, e.kind), (5, FbaErrorKind::UnsupportedStartCode { code: 0xBC }));
     let e = decode(&[0, 0, 1, 0xBA, 0x7F, 0, 0]).unwrap_err();
-    assert_eq!(
-        e.kind,
-        FbaErrorKind::UnexpectedEnd {
-            expected: "end code 0x000001B1"
-        }
-    );
+    assert_eq!(e.kind, FbaErrorKind::UnexpectedEnd { expected: "end code 0x000001B1" });
 }
 
 #[test]
@@ -507,19 +376,12 @@ fn time_codes_mask_type_2_and_optional_start_codes_are_accepted() {
     // The tiny plane without its start code, with a time code (01:02, marker, 03) and FAP61
     // sent with mask type 2, then a P plane (FAP61 unchanged) that has a start code.
     let i_plane = TINY_PLANE
-        .replace(
-            "1 00011001 0000 0 0",
-            "1 00011001 0000 0 1 00001 000010 1 000011",
-        )
+        .replace("1 00011001 0000 0 0", "1 00011001 0000 0 1 00001 000010 1 000011")
         .replace("1 01 1000", "1 10 1000");
     let mut w = bits::BitWriter::new();
     w.object_start_code(syntax::OBJECT_START);
     let n_bits = pack_len(&i_plane);
-    for b in pack(&i_plane)
-        .iter()
-        .flat_map(|b| (0..8).rev().map(move |i| (b >> i) & 1 == 1))
-        .take(n_bits)
-    {
+    for b in pack(&i_plane).iter().flat_map(|b| (0..8).rev().map(move |i| (b >> i) & 1 == 1)).take(n_bits) {
         w.put(b);
     }
     w.start_code(syntax::PLANE_START);
@@ -540,12 +402,7 @@ fn time_codes_mask_type_2_and_optional_start_codes_are_accepted() {
     assert_eq!(s.frames, vec![want, second]);
     assert_eq!(chunked(&bytes, 1), chunked(&bytes, 0));
     let broken = i_plane.replace("000010 1 000011", "000010 0 000011");
-    assert_eq!(
-        plane_error(&broken).kind,
-        FbaErrorKind::Marker {
-            what: "the time code's marker_bit"
-        }
-    );
+    assert_eq!(plane_error(&broken).kind, FbaErrorKind::Marker { what: "the time code's marker_bit" });
 }
 
 #[test]
@@ -556,10 +413,7 @@ fn a_plane_over_one_mebibyte_is_an_error() {
     bytes.extend(pack(&format!("{TINY_PLANE} 0 01 1 111111")));
     bytes.extend(std::iter::repeat_n(0xFF, 1 << 20));
     let e = decode(&bytes).unwrap_err();
-    assert!(
-        matches!(e.kind, FbaErrorKind::PlaneTooLarge { limit: 1_048_576 }),
-        "{e}"
-    );
+    assert!(matches!(e.kind, FbaErrorKind::PlaneTooLarge { limit: 1_048_576 }), "{e}");
     assert_eq!(chunked(&bytes, 4096).1, Err(e));
 }
 
@@ -571,10 +425,7 @@ fn trailing_data_and_feeding_after_finish_are_errors() {
     let n = bytes.len() as u64;
     bytes.extend([0, 0, 1, 0xBA]);
     let e = decode(&bytes).unwrap_err();
-    assert_eq!(
-        (e.offset, e.kind),
-        (n, FbaErrorKind::TrailingData { byte: 0 })
-    );
+    assert_eq!((e.offset, e.kind), (n, FbaErrorKind::TrailingData { byte: 0 }));
     let mut d = FbaDecoder::new();
     d.feed(&bytes[..n as usize]).unwrap();
     d.finish().unwrap();
@@ -596,52 +447,14 @@ fn frames_the_stream_cannot_carry_are_refused() {
     let mut f = FapFrame::default();
     f.set(3, 10);
     let e = |frames: &[FapFrame], o: &FbaOptions| encode(frames, o).unwrap_err();
-    assert_eq!(
-        e(
-            &[f],
-            &FbaOptions {
-                fap_quant: 32,
-                ..ok
-            }
-        ),
-        FbaEncodeError::FapQuant { fap_quant: 32 }
-    );
-    assert_eq!(
-        e(
-            &[f],
-            &FbaOptions {
-                intra_interval: 0,
-                ..ok
-            }
-        ),
-        FbaEncodeError::IntraInterval
-    );
-    let third = FrameRate {
-        numerator: 1,
-        denominator: 3,
-    };
-    assert_eq!(
-        e(&[f], &FbaOptions { fps: third, ..ok }),
-        FbaEncodeError::FrameRate { fps: third }
-    );
-    assert_eq!(
-        e(&[f, f], &ok),
-        FbaEncodeError::FrameOrder {
-            frame: 1,
-            number: 0
-        }
-    );
+    assert_eq!(e(&[f], &FbaOptions { fap_quant: 32, ..ok }), FbaEncodeError::FapQuant { fap_quant: 32 });
+    assert_eq!(e(&[f], &FbaOptions { intra_interval: 0, ..ok }), FbaEncodeError::IntraInterval);
+    let third = FrameRate { numerator: 1, denominator: 3 };
+    assert_eq!(e(&[f], &FbaOptions { fps: third, ..ok }), FbaEncodeError::FrameRate { fps: third });
+    assert_eq!(e(&[f, f], &ok), FbaEncodeError::FrameOrder { frame: 1, number: 0 });
     let mut big = f;
     big.set(3, 1860 * 4 + 1);
-    assert_eq!(
-        e(&[big], &ok),
-        FbaEncodeError::ValueOutOfRange {
-            frame: 0,
-            fap: 3,
-            value: 7441,
-            limit: 7440
-        }
-    );
+    assert_eq!(e(&[big], &ok), FbaEncodeError::ValueOutOfRange { frame: 0, fap: 3, value: 7441, limit: 7440 });
     // At fap_quant 1 (step 4), 7441 still quantises to level 1860, 7442 to 1861.
     assert!(encode(&[big], &FbaOptions { fap_quant: 1, ..ok }).is_ok());
     big.set(3, 1860 * 4 + 2);
@@ -655,10 +468,7 @@ fn frames_the_stream_cannot_carry_are_refused() {
     assert_eq!(e(&[v], &ok), FbaEncodeError::HighLevel { frame: 0, fap: 1 });
     let mut far = f;
     far.number = 40_000_000;
-    assert_eq!(
-        e(&[f, far], &ok),
-        FbaEncodeError::PlaneTooLarge { frame: 1 }
-    );
+    assert_eq!(e(&[f, far], &ok), FbaEncodeError::PlaneTooLarge { frame: 1 });
     far.number = u32::MAX;
     assert_eq!(e(&[far], &ok), FbaEncodeError::PlaneTooLarge { frame: 0 });
     // The largest gap that fits is about 31 million frame numbers.
@@ -674,13 +484,8 @@ fn frames_the_stream_cannot_carry_are_refused() {
 #[test]
 fn random_bytes_never_panic_and_chunking_agrees() {
     let mut rng = Rng(0xDEAD_BEEF);
-    let mut seeds = vec![
-        encode(
-            &walk(&mut Rng(1), FapMask::from_bits(0b1111 << 2 | 3), 4, 0, 3),
-            &FbaOptions::default(),
-        )
-        .unwrap(),
-    ];
+    let mut seeds =
+        vec![encode(&walk(&mut Rng(1), FapMask::from_bits(0b1111 << 2 | 3), 4, 0, 3), &FbaOptions::default()).unwrap()];
     seeds.push(vec![0, 0, 1, 0xBA, 0x7F, 0, 0, 1, 0xBB]);
     for i in 0..1500 {
         let mut bytes = seeds[i % seeds.len()].clone();
@@ -726,11 +531,7 @@ fn random_frames_encode_or_are_refused_never_panic() {
             number = number.saturating_add(rng.range(0, 3) as u32);
         }
         let fap_quant = rng.range(0, 31) as u8;
-        let options = FbaOptions {
-            fap_quant,
-            intra_interval: rng.range(1, 4) as u32,
-            ..FbaOptions::default()
-        };
+        let options = FbaOptions { fap_quant, intra_interval: rng.range(1, 4) as u32, ..FbaOptions::default() };
         if let Ok(bytes) = encode(&frames, &options) {
             encoded += 1;
             let s = decode(&bytes).unwrap();

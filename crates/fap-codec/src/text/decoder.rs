@@ -297,15 +297,15 @@ impl TextDecoder {
                 quote(number_tok.text),
             )
         })?;
-        if let Some(last) = self.last_number {
-            if number <= last {
-                return Err(TextError::unexpected(
-                    line,
-                    number_tok.column,
-                    format!("a frame number above the previous one ({last})"),
-                    quote(number_tok.text),
-                ));
-            }
+        if let Some(last) = self.last_number
+            && number <= last
+        {
+            return Err(TextError::unexpected(
+                line,
+                number_tok.column,
+                format!("a frame number above the previous one ({last})"),
+                quote(number_tok.text),
+            ));
         }
         if self.frames_seen >= self.options.max_frames {
             return Err(TextError {

@@ -63,7 +63,7 @@ pub(crate) fn quote(token: &[u8]) -> String {
     let shown = &token[..token.len().min(40)];
     let mut s = format!("'{}'", String::from_utf8_lossy(shown));
     if token.len() > 40 {
-        s.insert_str(s.len() - 1, "…");
+        s.insert(s.len() - 1, '…');
     }
     s
 }

@@ -46,16 +46,10 @@ pub(crate) struct TooLong;
 
 /// Contexts for an adaptive Exp-Golomb code of unsigned numbers: the bit length in unary with one
 /// context per position, then the first mantissa bit with a context per length, the rest at even odds.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct EgContexts {
     len: [Prob; 24],
     mantissa: [Prob; 24],
-}
-
-impl Default for EgContexts {
-    fn default() -> Self {
-        EgContexts { len: [Prob::new(); 24], mantissa: [Prob::new(); 24] }
-    }
 }
 
 /// Codes `v` ≥ 0 below 2^63 (`max_len` ≤ 64 bounds the bit length of `v + 1` on decoding).

@@ -1,6 +1,6 @@
 //! The stream decoder: packets in, frames out.
 
-use super::error::WireErrorKind;
+use super::error::{WireError, WireErrorKind};
 use super::range_coder::{Prob, RangeDecoder};
 use super::syntax::{KEY_FLAG_P0, StreamState, code_packet};
 use crate::model::frame::{FapFrame, FrameRate};
@@ -12,6 +12,8 @@ pub const MAX_PACKET_LEN: usize = 16 * 1024;
 #[derive(Debug, Default)]
 pub struct WireDecoder {
     state: StreamState,
+    /// The sequence number of the last decoded frame, kept across key packets and errors.
+    last_seq: Option<u32>,
 }
 
 impl WireDecoder {
@@ -29,7 +31,17 @@ impl WireDecoder {
         let mut dec = RangeDecoder::new(packet);
         // A packet's end is implied: the decoder reads zeros past it, which is what lets the encoder
         // drop the trailing bytes of its final interval.
-        code_packet(&mut dec, &mut self.state, &FapFrame::default(), None)
+        let frame = code_packet(&mut dec, &mut self.state, &FapFrame::default(), None)?;
+        // Delta packets cannot go backwards by construction; a key packet could claim to.
+        if let Some(last) = self.last_seq.filter(|&last| frame.number <= last) {
+            self.state.have_key = false;
+            return Err(WireError::invalid(
+                "a sequence number above the previous frame's",
+                format!("{} after {last}", frame.number),
+            ));
+        }
+        self.last_seq = Some(frame.number);
+        Ok(frame)
     }
 
     /// Whether the decoder has a key packet to decode deltas against.

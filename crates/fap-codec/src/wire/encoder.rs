@@ -71,10 +71,10 @@ impl WireEncoder {
     }
 
     fn check(&self, frame: &FapFrame) -> Result<(), WireEncodeError> {
-        if let Some(previous) = self.last_number {
-            if frame.number <= previous {
-                return Err(WireEncodeError::SequenceOrder { previous, number: frame.number });
-            }
+        if let Some(previous) = self.last_number
+            && frame.number <= previous
+        {
+            return Err(WireEncodeError::SequenceOrder { previous, number: frame.number });
         }
         if frame.time_us >= MAX_TIME_US {
             return Err(WireEncodeError::TimeOutOfRange { frame: frame.number });

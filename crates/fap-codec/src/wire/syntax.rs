@@ -296,15 +296,17 @@ pub(crate) fn step(n: u8, quant: u8) -> i64 {
     if quant == 0 { 1 } else { i64::from(FAP_TABLE[usize::from(n) - 1].quant_step) * i64::from(quant) }
 }
 
-/// `d / q` rounded half away from zero.
+/// `d / q` rounded to the nearest level, ties toward zero. Ties toward zero keep FAPs that move
+/// together equal after quantisation (a tie away from zero would push a pair apart by one step);
+/// the error stays within `q / 2` either way.
 #[inline]
 pub(crate) fn round_div(d: i64, q: i64) -> i64 {
     if q == 1 {
         d
     } else if d >= 0 {
-        (d + q / 2) / q
+        (d + (q - 1) / 2) / q
     } else {
-        -((-d + q / 2) / q)
+        -((-d + (q - 1) / 2) / q)
     }
 }
 

@@ -48,27 +48,27 @@ fn lcg(seed: &mut u64) -> u32 {
 fn random_stream(seed: u64, n: usize) -> Vec<FapFrame> {
     let mut s = seed;
     let mut frames = Vec::new();
-    let mut f = FapFrame::default();
-    f.mask = crate::FapMask::from_bits(u128::from(lcg(&mut s)) << 32 | u128::from(lcg(&mut s)) | 0b100);
+    let mask = crate::FapMask::from_bits(u128::from(lcg(&mut s)) << 32 | u128::from(lcg(&mut s)) | 0b100);
+    let mut f = FapFrame { mask, ..FapFrame::default() };
     let mut number = 0u32;
     for _ in 0..n {
-        number += 1 + u32::from(lcg(&mut s) % 10 == 0) * (lcg(&mut s) % 5);
+        number += 1 + u32::from(lcg(&mut s).is_multiple_of(10)) * (lcg(&mut s) % 5);
         f.number = number;
         f.time_us = u64::from(number) * 40_000 + u64::from(lcg(&mut s) % 3);
-        if lcg(&mut s) % 20 == 0 {
-            f.mask.set((lcg(&mut s) % 68 + 1) as u8, lcg(&mut s) % 2 == 0);
+        if lcg(&mut s).is_multiple_of(20) {
+            f.mask.set((lcg(&mut s) % 68 + 1) as u8, lcg(&mut s).is_multiple_of(2));
         }
         for n in 3..=68u8 {
             let i = usize::from(n) - 1;
             let step = (lcg(&mut s) % 41) as i32 - 20;
             f.values[i] = (f.values[i] + step).clamp(-crate::MAX_FAP_VALUE, crate::MAX_FAP_VALUE);
         }
-        if lcg(&mut s) % 4 == 0 {
+        if lcg(&mut s).is_multiple_of(4) {
             f.viseme = crate::Viseme {
                 select1: (lcg(&mut s) % 15) as u8,
                 select2: (lcg(&mut s) % 15) as u8,
                 blend: (lcg(&mut s) % 64) as u8,
-                def: lcg(&mut s) % 2 == 0,
+                def: lcg(&mut s).is_multiple_of(2),
             };
             f.expression.intensity1 = (lcg(&mut s) % 64) as u8;
             f.expression.select1 = (lcg(&mut s) % 7) as u8;
@@ -197,4 +197,19 @@ fn stream_files_decode_the_same_in_any_chunking_and_report_offsets() {
     assert_eq!(cut.packet, 49);
     let bad = decode_file(b"FCX1").unwrap_err();
     assert_eq!((bad.offset, bad.kind), (0, WireErrorKind::BadMagic));
+}
+
+#[test]
+fn a_key_packet_may_not_take_the_sequence_backwards() {
+    let [a, mut b] = example_frames();
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+    let first = e.encode(&b).unwrap();
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+    let second = e.encode(&a).unwrap();
+    let mut d = WireDecoder::new();
+    d.decode(&first).unwrap();
+    assert!(matches!(d.decode(&second), Err(WireErrorKind::Invalid { .. })));
+    b.number = 2;
+    let third = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap().encode(&b).unwrap();
+    assert_eq!(d.decode(&third).unwrap().number, 2);
 }
