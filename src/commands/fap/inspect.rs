@@ -166,7 +166,7 @@ fn print_text(r: &Report) {
     }
     println!("ranges");
     for f in &r.fap_ranges {
-        println!("  FAP{:<3} {:<22} {:>8} .. {:<8}", f.fap, f.name, f.min, f.max);
+        println!("  FAP{:<3} {:<22} {:>8} .. {}", f.fap, f.name, f.min, f.max);
     }
     println!("size                    bits/frame   kbit/s");
     println!("  text                  {:>10.1} {:>8.3}", r.text_bits_per_frame, r.text_kbit_per_s);

@@ -6,7 +6,7 @@
 //! holds while the total stays below the smallest renormalised interval (16385); adaptive models
 //! halve at 16383 to stay there. Alphabets larger than [`SPLIT_ABOVE`] (only lossless streams
 //! with a wide range on a FAP with a large QP get them) are split into a high part and `k` low
-//! bits, each coded with its own model — our extension, documented in `docs/formats-fba.md`.
+//! bits, each coded with its own model — our extension, documented in `docs/formats.md §2`.
 
 use super::bits::{BitReader, BitWriter, Stop};
 use super::error::FbaErrorKind;

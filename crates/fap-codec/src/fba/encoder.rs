@@ -1,7 +1,7 @@
 //! Frames to an FBA stream.
 //!
 //! The frames are cut into groups that each start with an I plane: a new group starts when the mask
-//! changes, when `intra_interval` frames have passed, and (lossless only) when a frame-to-frame
+//! changes, when `intra_interval` frames have passed, and when a frame-to-frame
 //! change does not fit the widest P range. For each group the encoder picks, per range flag,
 //! the table default or the tightest 5-bit range that holds the group's levels, whichever codes
 //! the group in fewer bits (it tries the four I choices on the I plane and the four P choices on

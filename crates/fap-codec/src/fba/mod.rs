@@ -1,5 +1,5 @@
 //! The MPEG-4 FBA (face and body animation) bitstream, FAP part: ISO/IEC 14496-2's face object
-//! with predictive coding and the adaptive arithmetic coder. `docs/formats-fba.md` is the exact
+//! with predictive coding and the adaptive arithmetic coder. `docs/formats.md §2` is the exact
 //! specification of what this module reads and writes.
 //!
 //! - [`encode`] turns frames into one FBA object (`0x000001BA`, planes, end code `0x000001B1`).

@@ -160,7 +160,7 @@ fn lossless_jumps_beyond_the_widest_p_range_start_an_i_plane() {
 }
 
 #[test]
-fn lossy_jumps_beyond_the_widest_p_range_clamp_and_recover() {
+fn lossy_jumps_beyond_the_widest_p_range_start_an_intra_plane() {
     let mut frames = Vec::new();
     for n in 0..6u32 {
         let mut f = FapFrame { number: n, ..FapFrame::default() };
@@ -168,12 +168,11 @@ fn lossy_jumps_beyond_the_widest_p_range_clamp_and_recover() {
         frames.push(f);
     }
     let bytes = encode(&frames, &FbaOptions { fap_quant: 1, ..FbaOptions::default() }).unwrap();
-    assert_eq!(count_plane_start_codes(&bytes), 1);
+    // 3600 levels do not fit ±1860 in a P plane: frame 1 is coded intra, and no frame is clamped.
+    assert_eq!(count_plane_start_codes(&bytes), 2);
     let s = decode(&bytes).unwrap();
-    // 3600 levels do not fit ±1860: frame 1 falls short, frame 2 catches up.
-    assert_eq!(s.frames[1].get(3), Some((-1800 + 1860) * 4));
-    for f in &s.frames[2..] {
-        assert_eq!(f.get(3), Some(1800 * 4));
+    for (a, b) in frames.iter().zip(&s.frames) {
+        assert!((a.get(3).unwrap() - b.get(3).unwrap()).abs() <= 2, "{:?} vs {:?}", a.get(3), b.get(3));
     }
 }
 
@@ -299,7 +298,7 @@ fn pack_len(bits: &str) -> usize {
         .count()
 }
 
-/// The worked example of `docs/formats-fba.md`: one I frame, frame 0 at 25 fps, fap_quant 30,
+/// The worked example of `docs/formats.md §2`: one I frame, frame 0 at 25 fps, fap_quant 30,
 /// FAP61 (stretch_l_nose, QP 1) = 60.
 const TINY_PLANE: &str = "
     1 01                             # is_intra, fba_paramset_mask = 1 (FAPs)

@@ -60,8 +60,8 @@ pub(crate) struct Predictor {
     pub last: [i32; FAP_COUNT],
     /// The value before `last`.
     pub before_last: [i32; FAP_COUNT],
-    /// This frame's reconstructed values, filled in coding order.
-    pub current: [i32; FAP_COUNT],
+    /// How much each FAP changed when it was last coded (this frame's change once it is coded).
+    pub change: [i32; FAP_COUNT],
     scores: [[u32; MAX_CANDIDATES]; FAP_COUNT],
 }
 
@@ -70,7 +70,7 @@ impl Default for Predictor {
         Predictor {
             last: [0; FAP_COUNT],
             before_last: [0; FAP_COUNT],
-            current: [0; FAP_COUNT],
+            change: [0; FAP_COUNT],
             scores: [INITIAL_SCORES; FAP_COUNT],
         }
     }
@@ -100,7 +100,7 @@ impl Predictor {
     pub fn reset(&mut self) {
         self.last = [0; FAP_COUNT];
         self.before_last = [0; FAP_COUNT];
-        self.current = [0; FAP_COUNT];
+        self.change = [0; FAP_COUNT];
         self.scores = [INITIAL_SCORES; FAP_COUNT];
     }
 
@@ -117,7 +117,7 @@ impl Predictor {
         for (k, &r) in references(fap).iter().enumerate() {
             if r != 0 && in_frame(r) {
                 let j = usize::from(r) - 1;
-                c.values[2 + k] = last + self.current[j] - self.last[j];
+                c.values[2 + k] = last + self.change[j];
                 c.available |= 1 << (2 + k);
                 if c.first_reference == 0 {
                     c.first_reference = r;
@@ -145,7 +145,9 @@ impl Predictor {
     #[inline(always)]
     pub fn record(&mut self, fap: u8, candidates: &Candidates, value: i32, q: u32) {
         let i = usize::from(fap) - 1;
-        self.current[i] = value;
+        self.change[i] = value - self.last[i];
+        self.before_last[i] = self.last[i];
+        self.last[i] = value;
         let scores = &mut self.scores[i];
         for (k, score) in scores.iter_mut().enumerate() {
             if (candidates.available >> k) & 1 == 1 {
@@ -155,16 +157,6 @@ impl Predictor {
                 }
                 *score = *score - (*score >> 2) + miss.min(MISS_CAP) * 16;
             }
-        }
-    }
-
-    /// Ends a frame: the low-level FAPs in `mask` move their history on, the others keep theirs.
-    #[inline]
-    pub fn end_frame(&mut self, mask: crate::FapMask) {
-        for n in mask.iter() {
-            let i = usize::from(n) - 1;
-            self.before_last[i] = self.last[i];
-            self.last[i] = self.current[i];
         }
     }
 }

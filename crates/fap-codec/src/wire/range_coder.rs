@@ -14,12 +14,11 @@ const TOP: u32 = 1 << 24;
 /// Adaptation: the first updates move fast, later ones settle to a shift of `MAX_SHIFT`.
 const MAX_SHIFT: u8 = 5;
 
-/// An adaptive probability for one binary context.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Prob {
-    p0: u16,
-    shift: u8,
-}
+/// An adaptive probability for one binary context: `p0 / 4096` is the probability of a 0, and a
+/// learning shift that grows 2, 3, 4, 5 with the first updates. Both live in one `u16` (p0 in the low
+/// 12 bits, the shift above), so an update is one load and one store on the hot path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Prob(u16);
 
 impl Default for Prob {
     fn default() -> Self {
@@ -30,25 +29,31 @@ impl Default for Prob {
 impl Prob {
     /// Even odds, fast learning.
     pub const fn new() -> Self {
-        Prob { p0: PROB_ONE / 2, shift: 1 }
+        Prob::with_p0(PROB_ONE / 2)
     }
 
-    /// A fixed-looking starting point `p0 / 4096` for the probability of 0.
+    /// A starting point `p0 / 4096` for the probability of 0 (below 4096).
     pub const fn with_p0(p0: u16) -> Self {
-        Prob { p0, shift: 1 }
+        Prob(p0 | 1 << 12)
+    }
+
+    /// The probability of a 0, of 4096.
+    #[inline]
+    pub fn p0(self) -> u16 {
+        self.0 & 0xFFF
     }
 
     #[inline]
     fn update(&mut self, bit: bool) {
-        // shift grows 2, 3, 4, 5: a count-based learning rate, so short streams adapt quickly.
-        self.shift = (self.shift + 1).min(MAX_SHIFT);
+        // A count-based learning rate, so short streams adapt quickly.
+        let shift = ((self.0 >> 12) + 1).min(u16::from(MAX_SHIFT));
+        let p0 = self.p0();
         // p0 stays within 31..=4065 by construction (see `probabilities_stay_codable`), so both
-        // outcomes always keep a non-empty share of the range.
-        if bit {
-            self.p0 -= self.p0 >> self.shift;
-        } else {
-            self.p0 += (PROB_ONE - self.p0) >> self.shift;
-        }
+        // outcomes always keep a non-empty share of the range. Both branches are computed and one is
+        // picked, which compiles to a select rather than an unpredictable jump.
+        let down = p0 - (p0 >> shift);
+        let up = p0 + ((PROB_ONE - p0) >> shift);
+        self.0 = if bit { down } else { up } | shift << 12;
     }
 }
 
@@ -78,13 +83,9 @@ impl RangeEncoder {
     /// Codes `bit` with an adaptive context.
     #[inline]
     pub fn encode(&mut self, prob: &mut Prob, bit: bool) {
-        let bound = (self.range >> PROB_BITS) * u32::from(prob.p0);
-        if bit {
-            self.low += u64::from(bound);
-            self.range -= bound;
-        } else {
-            self.range = bound;
-        }
+        let bound = (self.range >> PROB_BITS) * u32::from(prob.p0());
+        self.low += if bit { u64::from(bound) } else { 0 };
+        self.range = if bit { self.range - bound } else { bound };
         prob.update(bit);
         while self.range < TOP {
             self.range <<= 8;
@@ -177,15 +178,10 @@ impl<'a> RangeDecoder<'a> {
     /// Decodes one bit with an adaptive context.
     #[inline]
     pub fn decode(&mut self, prob: &mut Prob) -> bool {
-        let bound = (self.range >> PROB_BITS) * u32::from(prob.p0);
-        let bit = if self.code < bound {
-            self.range = bound;
-            false
-        } else {
-            self.code -= bound;
-            self.range -= bound;
-            true
-        };
+        let bound = (self.range >> PROB_BITS) * u32::from(prob.p0());
+        let bit = self.code >= bound;
+        self.code -= if bit { bound } else { 0 };
+        self.range = if bit { self.range - bound } else { bound };
         prob.update(bit);
         while self.range < TOP {
             self.range <<= 8;
@@ -258,10 +254,10 @@ mod tests {
         let mut seen = std::collections::HashSet::new();
         let mut todo = vec![Prob::new(), Prob::with_p0(crate::wire::syntax::KEY_FLAG_P0)];
         while let Some(p) = todo.pop() {
-            if !seen.insert((p.p0, p.shift)) {
+            if !seen.insert(p) {
                 continue;
             }
-            assert!((31..=PROB_ONE - 31).contains(&p.p0), "{p:?}");
+            assert!((31..=PROB_ONE - 31).contains(&p.p0()), "{p:?}");
             for bit in [false, true] {
                 let mut q = p;
                 q.update(bit);

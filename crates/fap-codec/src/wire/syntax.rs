@@ -318,7 +318,6 @@ fn code_values<C: BitCoder>(
     out: &mut FapFrame,
 ) -> Result<(), WireErrorKind> {
     let quant = st.key.quant;
-    let mut residual_zero = [true; FAP_COUNT];
     // FAP1 and FAP2 are not low-level values.
     let low_level = FapMask::from_bits(mask.bits() & !0b11);
     let mut cands = Candidates::default();
@@ -333,7 +332,8 @@ fn code_values<C: BitCoder>(
         let r = if C::ENCODING { round_div(i64::from(input.values[i]) - pred, q) } else { 0 };
         let ref_state = match cands.first_reference {
             0 => 0,
-            r => 1 + usize::from(!residual_zero[usize::from(r) - 1]),
+            // The reference is coded already, so its flag is this frame's.
+            r => 1 + usize::from(!st.last_residual_zero[usize::from(r) - 1]),
         };
         let zctx = usize::from(!st.last_residual_zero[i]) * 3 + ref_state;
         let ctx = &mut *st.ctx;
@@ -351,14 +351,9 @@ fn code_values<C: BitCoder>(
             return Err(WireError::invalid("a FAP value within ±2^20", format!("{recon} for FAP{n}")));
         }
         let recon = recon.clamp(-i64::from(MAX_FAP_VALUE), i64::from(MAX_FAP_VALUE)) as i32;
-        residual_zero[i] = r == 0;
+        st.last_residual_zero[i] = r == 0;
         st.predictor.record(n, &cands, recon, q as u32);
         out.values[i] = recon;
-    }
-    st.predictor.end_frame(low_level);
-    for n in low_level.iter() {
-        let i = usize::from(n) - 1;
-        st.last_residual_zero[i] = residual_zero[i];
     }
     Ok(())
 }
