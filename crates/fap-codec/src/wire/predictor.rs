@@ -60,8 +60,9 @@ pub(crate) struct Predictor {
     pub last: [i32; FAP_COUNT],
     /// The value before `last`.
     pub before_last: [i32; FAP_COUNT],
-    /// How much each FAP changed when it was last coded (this frame's change once it is coded).
-    pub change: [i32; FAP_COUNT],
+    /// How much each FAP changed when it was last coded (this frame's change once it is coded),
+    /// indexed by FAP number; slot 0 stays 0.
+    pub change: [i32; FAP_COUNT + 1],
     scores: [[u32; MAX_CANDIDATES]; FAP_COUNT],
 }
 
@@ -70,7 +71,7 @@ impl Default for Predictor {
         Predictor {
             last: [0; FAP_COUNT],
             before_last: [0; FAP_COUNT],
-            change: [0; FAP_COUNT],
+            change: [0; FAP_COUNT + 1],
             scores: [INITIAL_SCORES; FAP_COUNT],
         }
     }
@@ -100,30 +101,34 @@ impl Predictor {
     pub fn reset(&mut self) {
         self.last = [0; FAP_COUNT];
         self.before_last = [0; FAP_COUNT];
-        self.change = [0; FAP_COUNT];
+        self.change = [0; FAP_COUNT + 1];
         self.scores = [INITIAL_SCORES; FAP_COUNT];
     }
 
-    /// Fills `c` with the candidates for FAP `fap`; `in_frame(r)` says whether reference `r` is
-    /// already coded in this frame. (Filled in place: building the struct and copying it out defeats
+    /// Fills `c` with the candidates for FAP `fap`; bit `r` of `coded` says whether FAP `r` is
+    /// already coded in this frame (bit 0, "no reference", is always clear). (Filled in place: building the struct and copying it out defeats
     /// store forwarding on the hot path.)
     #[inline]
-    pub fn candidates(&self, fap: u8, in_frame: impl Fn(u8) -> bool, c: &mut Candidates) {
+    pub fn candidates(&self, fap: u8, coded: u128, c: &mut Candidates) {
         let i = usize::from(fap) - 1;
         let last = self.last[i];
         c.values = [last, 2 * last - self.before_last[i], 0, 0];
         c.available = 0b11;
         c.first_reference = 0;
-        for (k, &r) in references(fap).iter().enumerate() {
-            if r != 0 && in_frame(r) {
-                let j = usize::from(r) - 1;
-                c.values[2 + k] = last + self.change[j];
-                c.available |= 1 << (2 + k);
-                if c.first_reference == 0 {
-                    c.first_reference = r;
-                }
-            }
-        }
+        // Branch-free: whether a reference is in the frame follows the mask, which a branch
+        // predictor cannot learn across 66 FAPs. Slot 0 of `change` stands for "no reference".
+        let [r0, r1] = references(fap);
+        let (in0, in1) = ((coded >> r0) & 1 == 1, (coded >> r1) & 1 == 1);
+        c.values[2] = last + self.change[usize::from(r0)];
+        c.values[3] = last + self.change[usize::from(r1)];
+        c.available |= u8::from(in0) << 2 | u8::from(in1) << 3;
+        c.first_reference = if in0 {
+            r0
+        } else if in1 {
+            r1
+        } else {
+            0
+        };
     }
 
     /// The index of the best-scoring available candidate (the first on ties).
@@ -145,7 +150,7 @@ impl Predictor {
     #[inline(always)]
     pub fn record(&mut self, fap: u8, candidates: &Candidates, value: i32, q: u32) {
         let i = usize::from(fap) - 1;
-        self.change[i] = value - self.last[i];
+        self.change[usize::from(fap)] = value - self.last[i];
         self.before_last[i] = self.last[i];
         self.last[i] = value;
         let scores = &mut self.scores[i];

@@ -53,7 +53,8 @@ impl Prob {
         // picked, which compiles to a select rather than an unpredictable jump.
         let down = p0 - (p0 >> shift);
         let up = p0 + ((PROB_ONE - p0) >> shift);
-        self.0 = if bit { down } else { up } | shift << 12;
+        let m = 0u16.wrapping_sub(u16::from(bit));
+        self.0 = (down & m) | (up & !m) | shift << 12;
     }
 }
 
@@ -84,8 +85,10 @@ impl RangeEncoder {
     #[inline]
     pub fn encode(&mut self, prob: &mut Prob, bit: bool) {
         let bound = (self.range >> PROB_BITS) * u32::from(prob.p0());
-        self.low += if bit { u64::from(bound) } else { 0 };
-        self.range = if bit { self.range - bound } else { bound };
+        // Masks rather than branches: the bits are as good as random to a branch predictor.
+        let m = 0u32.wrapping_sub(u32::from(bit));
+        self.low += u64::from(bound & m);
+        self.range = ((self.range - bound) & m) | (bound & !m);
         prob.update(bit);
         while self.range < TOP {
             self.range <<= 8;
@@ -180,8 +183,10 @@ impl<'a> RangeDecoder<'a> {
     pub fn decode(&mut self, prob: &mut Prob) -> bool {
         let bound = (self.range >> PROB_BITS) * u32::from(prob.p0());
         let bit = self.code >= bound;
-        self.code -= if bit { bound } else { 0 };
-        self.range = if bit { self.range - bound } else { bound };
+        // Masks rather than branches: the bits are as good as random to a branch predictor.
+        let m = 0u32.wrapping_sub(u32::from(bit));
+        self.code -= bound & m;
+        self.range = ((self.range - bound) & m) | (bound & !m);
         prob.update(bit);
         while self.range < TOP {
             self.range <<= 8;

@@ -324,8 +324,7 @@ fn code_values<C: BitCoder>(
     for n in low_level.iter() {
         let i = usize::from(n) - 1;
         // References are lower-numbered FAPs (`predictor::tests`), so in the mask means already coded.
-        let bits = mask.bits();
-        st.predictor.candidates(n, |r| (bits >> (r - 1)) & 1 == 1, &mut cands);
+        st.predictor.candidates(n, mask.bits() << 1, &mut cands);
         let k = st.predictor.choose(n, &cands);
         let pred = cands.get(k);
         let q = step(n, quant);
