@@ -4,7 +4,7 @@
 
 use crate::text::{self, ParseOptions, TextDecoder, WriteOptions};
 use crate::wire::{self, StreamFileDecoder, WireOptions};
-use crate::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
+use crate::{FapFrame, FapMask, FrameDecoder, FrameRate, MAX_FAP_VALUE};
 
 /// Splits `data` into chunks whose sizes come from `sizes` (cycled), for chunking checks.
 fn chunks<'a>(data: &'a [u8], sizes: &[u8]) -> Vec<&'a [u8]> {
@@ -20,6 +20,18 @@ fn chunks<'a>(data: &'a [u8], sizes: &[u8]) -> Vec<&'a [u8]> {
     out
 }
 
+/// The first (up to) four bytes choose the chunk sizes; the rest is fed whole and in those chunks,
+/// and both feedings must give the same frames and end the same way.
+fn chunking_agrees<D: FrameDecoder>(data: &[u8], new: impl Fn() -> D)
+where
+    D::Error: PartialEq + std::fmt::Debug,
+{
+    let (sizes, data) = data.split_at(data.len().min(4));
+    let whole = new().decode_chunks([data]);
+    let chunked = new().decode_chunks(chunks(data, sizes));
+    assert_eq!(whole, chunked);
+}
+
 /// Text: whatever parses writes back (reference dialect) to text that parses to the same frames.
 pub fn text_round_trip(data: &[u8]) {
     let Ok(file) = text::parse(data, &ParseOptions::default()) else { return };
@@ -30,31 +42,7 @@ pub fn text_round_trip(data: &[u8]) {
 
 /// Text: feeding in chunks gives the same frames and the same error as feeding whole.
 pub fn text_chunking(data: &[u8]) {
-    let (sizes, data) = data.split_at(data.len().min(4));
-    let whole = text::parse(data, &ParseOptions::default());
-    let mut d = TextDecoder::new(ParseOptions::default());
-    let mut frames = Vec::new();
-    let mut result = Ok(());
-    for c in chunks(data, sizes) {
-        result = d.feed(c);
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-        if result.is_err() {
-            break;
-        }
-    }
-    if result.is_ok() {
-        result = d.finish();
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-    }
-    match (whole, result) {
-        (Ok(file), Ok(())) => assert_eq!(file.frames, frames),
-        (Err(a), Err(b)) => assert_eq!(a, b),
-        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
-    }
+    chunking_agrees(data, || TextDecoder::new(ParseOptions::default()));
 }
 
 /// Frames built from arbitrary bytes: increasing numbers, any mask, values within range.
@@ -129,28 +117,7 @@ pub fn wire_round_trip(data: &[u8]) {
 
 /// Stream files: chunked feeding gives the same frames and error as whole.
 pub fn wire_chunking(data: &[u8]) {
-    let (sizes, data) = data.split_at(data.len().min(4));
-    let whole = wire::decode_file(data);
-    let mut d = StreamFileDecoder::new();
-    let mut frames = Vec::new();
-    let mut result = Ok(());
-    for c in chunks(data, sizes) {
-        result = d.feed(c);
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-        if result.is_err() {
-            break;
-        }
-    }
-    if result.is_ok() {
-        result = d.finish();
-    }
-    match (whole, result) {
-        (Ok(file), Ok(())) => assert_eq!(file.frames, frames),
-        (Err(a), Err(b)) => assert_eq!(a, b),
-        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
-    }
+    chunking_agrees(data, StreamFileDecoder::new);
 }
 
 /// FBA: frames made from the bytes survive encode/decode (lossless exactly, quantised within half a
@@ -201,30 +168,5 @@ pub fn fba_round_trip(data: &[u8]) {
 
 /// FBA: chunked feeding gives the same frames and error as whole.
 pub fn fba_chunking(data: &[u8]) {
-    use crate::fba::{self, FbaDecoder};
-    let (sizes, data) = data.split_at(data.len().min(4));
-    let whole = fba::decode(data);
-    let mut d = FbaDecoder::new();
-    let mut frames = Vec::new();
-    let mut result = Ok(());
-    for c in chunks(data, sizes) {
-        result = d.feed(c);
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-        if result.is_err() {
-            break;
-        }
-    }
-    if result.is_ok() {
-        result = d.finish();
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-    }
-    match (whole, result) {
-        (Ok(stream), Ok(())) => assert_eq!(stream.frames, frames),
-        (Err(a), Err(b)) => assert_eq!(a, b),
-        (a, b) => panic!("whole: {a:?}, chunked: {b:?}"),
-    }
+    chunking_agrees(data, crate::fba::FbaDecoder::new);
 }

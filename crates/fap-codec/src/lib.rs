@@ -11,6 +11,7 @@
 //! - [`text`]: the `.fap` text format in its reference/Xface/VREng and Greta dialects, with a push
 //!   parser that can be fed a socket's chunks.
 //! - [`fba`]: the MPEG-4 FBA bitstream (FAPs), an encoder and a push decoder.
+//! - [`push`]: [`FrameDecoder`], the interface all three push decoders share.
 //! - [`wire`]: facecast's stream format (key and delta packets, range-coded) and its `.fcs` file.
 //!
 //! ```
@@ -25,6 +26,7 @@
 
 pub mod fba;
 pub mod model;
+pub mod push;
 pub mod text;
 pub mod wire;
 
@@ -36,3 +38,4 @@ pub use model::feature_point::FeaturePoint;
 pub use model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
 pub use model::high_level::{Expression, Viseme};
 pub use model::table::{FAP_COUNT, FAP_TABLE, FapInfo, FapUnit, fap_info};
+pub use push::FrameDecoder;

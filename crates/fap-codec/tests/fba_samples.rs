@@ -3,6 +3,8 @@
 
 mod common;
 
+use fap_codec::FrameDecoder;
+
 use std::path::Path;
 
 use fap_codec::fba::{self, FbaDecoder, FbaError, FbaOptions};
@@ -34,26 +36,8 @@ fn expected(frames: &[FapFrame], fps: FrameRate) -> Vec<FapFrame> {
 
 /// Feeds `bytes` in chunks of `chunk` bytes (0 = all at once), collecting frames as they come.
 fn feed(bytes: &[u8], chunk: usize) -> (Vec<FapFrame>, Result<(), FbaError>) {
-    let mut d = FbaDecoder::new();
-    let mut frames = Vec::new();
-    let mut result = Ok(());
     let size = if chunk == 0 { bytes.len().max(1) } else { chunk };
-    for piece in bytes.chunks(size) {
-        result = d.feed(piece);
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
-        if result.is_err() {
-            break;
-        }
-    }
-    if result.is_ok() {
-        result = d.finish();
-    }
-    while let Some(f) = d.next_frame() {
-        frames.push(f);
-    }
-    (frames, result)
+    FbaDecoder::new().decode_chunks(bytes.chunks(size))
 }
 
 /// The largest error per FAP kind: `(low-level error / (QP·fap_quant/2) bound violations, largest

@@ -2,6 +2,7 @@
 
 mod common;
 
+use fap_codec::FrameDecoder;
 use fap_codec::text::{self, Dialect, LineEnding, ParseOptions, TextDecoder};
 
 fn frame_lines(bytes: &[u8]) -> usize {
@@ -63,17 +64,8 @@ fn byte_at_a_time_equals_whole_on_every_sample() {
         let bytes = std::fs::read(&path).unwrap();
         let whole = text::parse(&bytes, &ParseOptions::default()).unwrap();
         let mut d = TextDecoder::new(ParseOptions::default());
-        let mut frames = Vec::new();
-        for b in &bytes {
-            d.feed(std::slice::from_ref(b)).unwrap();
-            while let Some(f) = d.next_frame() {
-                frames.push(f);
-            }
-        }
-        d.finish().unwrap();
-        while let Some(f) = d.next_frame() {
-            frames.push(f);
-        }
+        let (frames, end) = d.decode_chunks(bytes.chunks(1));
+        end.unwrap();
         assert_eq!(frames, whole.frames, "{}", path.display());
         assert_eq!(d.header(), Some(&whole.header));
     }

@@ -242,22 +242,8 @@ fn only_start_codes_hold_23_zeros(bytes: &[u8]) -> bool {
 
 /// Feeds `bytes` in chunks (0: whole), collecting frames and the first error.
 fn chunked(bytes: &[u8], chunk: usize) -> (Vec<FapFrame>, Result<(), FbaError>) {
-    let mut d = FbaDecoder::new();
-    let mut frames = Vec::new();
-    let mut result = Ok(());
-    for piece in bytes.chunks(if chunk == 0 { bytes.len().max(1) } else { chunk }) {
-        result = d.feed(piece);
-        if result.is_err() {
-            break;
-        }
-    }
-    if result.is_ok() {
-        result = d.finish();
-    }
-    while let Some(f) = d.next_frame() {
-        frames.push(f);
-    }
-    (frames, result)
+    let size = if chunk == 0 { bytes.len().max(1) } else { chunk };
+    crate::FrameDecoder::decode_chunks(&mut FbaDecoder::new(), bytes.chunks(size))
 }
 
 #[test]

@@ -181,14 +181,8 @@ fn stream_files_decode_the_same_in_any_chunking_and_report_offsets() {
     let bytes = encode_file("chunks", FrameRate::per_second(25), &frames, WireOptions::default()).unwrap();
     let whole = decode_file(&bytes).unwrap();
     let mut d = StreamFileDecoder::new();
-    let mut got = Vec::new();
-    for b in &bytes {
-        d.feed(std::slice::from_ref(b)).unwrap();
-        while let Some(f) = d.next_frame() {
-            got.push(f);
-        }
-    }
-    d.finish().unwrap();
+    let (got, end) = crate::FrameDecoder::decode_chunks(&mut d, bytes.chunks(1));
+    end.unwrap();
     assert_eq!(got, whole.frames);
     assert_eq!(d.name(), Some("chunks"));
     // Cut inside the last packet.
