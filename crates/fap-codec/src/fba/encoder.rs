@@ -186,52 +186,50 @@ fn choose_params(
             }
         }
     }
-    let pick = |params: &mut PlaneParams, set: RangeSet| {
-        for fap in 3..=68u8 {
-            params.set(set, fap, tight.get(set, fap));
-        }
-    };
-    let mut best: Option<(u64, PlaneParams)> = None;
-    for (new_max, new_min) in [(false, false), (true, false), (false, true), (true, true)] {
-        if (!new_max && !default_ok[0]) || (!new_min && !default_ok[1]) {
-            continue;
-        }
-        let mut p = base.clone();
-        if new_max {
-            pick(&mut p, RangeSet::IMax);
-        }
-        if new_min {
-            pick(&mut p, RangeSet::IMin);
-        }
-        let bits = trial(&gop[..1], &p, rate, prev_number, index)?;
-        if best.as_ref().is_none_or(|(b, _)| bits < *b) {
-            best = Some((bits, p));
-        }
-    }
-    let Some((_, chosen_i)) = best else {
+    // The I pair is tried on the I plane alone, then the P pair on the whole group.
+    let trial_frames = |frames: &[FapFrame], p: &PlaneParams| trial(frames, p, rate, prev_number, index);
+    let Some(chosen_i) =
+        cheapest_pair(&base, &tight, [RangeSet::IMax, RangeSet::IMin], &default_ok, |p| trial_frames(&gop[..1], p))?
+    else {
         return Ok(tight);
     };
     if gop.len() == 1 {
         return Ok(chosen_i);
     }
+    let chosen =
+        cheapest_pair(&chosen_i, &tight, [RangeSet::PMax, RangeSet::PMin], &default_ok, |p| trial_frames(gop, p))?;
+    Ok(chosen.unwrap_or(chosen_i))
+}
+
+/// Of the four ways to code a (max, min) pair of range sets — each the defaults in `base` or the
+/// tight values — the one whose trial encoding is shortest. A default that does not hold every
+/// needed level is not tried; `None` when no combination is possible.
+fn cheapest_pair(
+    base: &PlaneParams,
+    tight: &PlaneParams,
+    [max_set, min_set]: [RangeSet; 2],
+    default_ok: &[bool; 4],
+    mut bits_of: impl FnMut(&PlaneParams) -> Result<u64, FbaEncodeError>,
+) -> Result<Option<PlaneParams>, FbaEncodeError> {
     let mut best: Option<(u64, PlaneParams)> = None;
     for (new_max, new_min) in [(false, false), (true, false), (false, true), (true, true)] {
-        if (!new_max && !default_ok[2]) || (!new_min && !default_ok[3]) {
+        if (!new_max && !default_ok[max_set as usize]) || (!new_min && !default_ok[min_set as usize]) {
             continue;
         }
-        let mut p = chosen_i.clone();
-        if new_max {
-            pick(&mut p, RangeSet::PMax);
+        let mut p = base.clone();
+        for (set, take) in [(max_set, new_max), (min_set, new_min)] {
+            if take {
+                for fap in 3..=68u8 {
+                    p.set(set, fap, tight.get(set, fap));
+                }
+            }
         }
-        if new_min {
-            pick(&mut p, RangeSet::PMin);
-        }
-        let bits = trial(gop, &p, rate, prev_number, index)?;
+        let bits = bits_of(&p)?;
         if best.as_ref().is_none_or(|(b, _)| bits < *b) {
             best = Some((bits, p));
         }
     }
-    Ok(best.map_or(chosen_i, |(_, p)| p))
+    Ok(best.map(|(_, p)| p))
 }
 
 fn trial(
