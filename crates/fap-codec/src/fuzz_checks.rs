@@ -121,13 +121,24 @@ pub fn wire_chunking(data: &[u8]) {
 }
 
 /// FBA: frames made from the bytes survive encode/decode (lossless exactly, quantised within half a
-/// step); and any stream that decodes re-encodes losslessly to the same frames.
+/// step); and any stream that decodes re-encodes losslessly to the same frames, unless a P plane
+/// walked a value beyond what an I plane can hold.
 pub fn fba_round_trip(data: &[u8]) {
     use crate::fba::{self, FbaOptions};
     if let Ok(stream) = fba::decode(data) {
         let opts = FbaOptions { fps: stream.fps, ..FbaOptions::default() };
-        let again = fba::encode(&stream.frames, &opts).expect("decoded frames encode");
-        assert_eq!(fba::decode(&again).expect("re-encoded stream decodes").frames, stream.frames);
+        match fba::encode(&stream.frames, &opts) {
+            Ok(again) => {
+                assert_eq!(fba::decode(&again).expect("re-encoded stream decodes").frames, stream.frames);
+            }
+            // P planes may walk a value past what any I plane can hold (±31·60 quantiser steps);
+            // such a stream decodes but cannot be re-encoded, and the encoder must say exactly that.
+            Err(fba::FbaEncodeError::ValueOutOfRange { frame, fap, value, limit }) => {
+                assert!(i64::from(value).abs() > limit);
+                assert_eq!(stream.frames[frame].get(fap), Some(value));
+            }
+            Err(e) => panic!("decoded frames do not encode: {e:?}"),
+        }
     }
     // FBA ranges are far narrower than ±2^20: keep values inside the tables' reach. FBA times follow
     // the frame numbers.
