@@ -48,10 +48,10 @@ pub(crate) const MAX_CANDIDATES: usize = 4;
 /// A candidate's miss counts up to this many steps: beyond it, a candidate is simply wrong. (Tried on
 /// the Xface samples: 2 + 2·log2 of the miss gave 85.3 bits/frame, the miss capped at 16, 64 and 1024
 /// gave 86.1, 84.6 and 84.8.)
-const MISS_CAP: u32 = 64;
+const MISS_CAP: i32 = 64;
 
 /// Scores start with a preference: a reference's change first, then our own previous value.
-const INITIAL_SCORES: [u32; MAX_CANDIDATES] = [2, 3, 0, 0];
+const INITIAL_SCORES: [i32; MAX_CANDIDATES] = [2, 3, 0, 0];
 
 /// The value history and predictor scores of every FAP.
 #[derive(Clone, Debug)]
@@ -63,7 +63,7 @@ pub(crate) struct Predictor {
     /// How much each FAP changed when it was last coded (this frame's change once it is coded),
     /// indexed by FAP number; slot 0 stays 0.
     pub change: [i32; FAP_COUNT + 1],
-    scores: [[u32; MAX_CANDIDATES]; FAP_COUNT],
+    scores: [[i32; MAX_CANDIDATES]; FAP_COUNT],
 }
 
 impl Default for Predictor {
@@ -105,11 +105,12 @@ impl Predictor {
         self.scores = [INITIAL_SCORES; FAP_COUNT];
     }
 
-    /// Fills `c` with the candidates for FAP `fap`; bit `r` of `coded` says whether FAP `r` is
-    /// already coded in this frame (bit 0, "no reference", is always clear). (Filled in place: building the struct and copying it out defeats
+    /// Fills `c` with the candidates for FAP `fap`; `coded[r]` says whether FAP `r` is already coded
+    /// in this frame (`coded[0]`, "no reference", is always false). A byte table, because shifting a
+    /// 128-bit mask by a variable amount costs a branchy instruction sequence on the hot path. (Filled in place: building the struct and copying it out defeats
     /// store forwarding on the hot path.)
     #[inline]
-    pub fn candidates(&self, fap: u8, coded: u128, c: &mut Candidates) {
+    pub fn candidates(&self, fap: u8, coded: &[bool; FAP_COUNT + 1], c: &mut Candidates) {
         let i = usize::from(fap) - 1;
         let last = self.last[i];
         c.values = [last, 2 * last - self.before_last[i], 0, 0];
@@ -118,7 +119,7 @@ impl Predictor {
         // Branch-free: whether a reference is in the frame follows the mask, which a branch
         // predictor cannot learn across 66 FAPs. Slot 0 of `change` stands for "no reference".
         let [r0, r1] = references(fap);
-        let (in0, in1) = ((coded >> r0) & 1 == 1, (coded >> r1) & 1 == 1);
+        let (in0, in1) = (coded[usize::from(r0)], coded[usize::from(r1)]);
         c.values[2] = last + self.change[usize::from(r0)];
         c.values[3] = last + self.change[usize::from(r1)];
         c.available |= u8::from(in0) << 2 | u8::from(in1) << 3;
@@ -138,10 +139,11 @@ impl Predictor {
         let mut best = 0;
         let mut best_score = scores[0];
         for (k, &score) in scores.iter().enumerate().skip(1) {
-            if (candidates.available >> k) & 1 == 1 && score < best_score {
-                best = k;
-                best_score = score;
-            }
+            // `&` rather than `&&`, and selects rather than a branch: which candidate wins is as
+            // good as random to a branch predictor.
+            let better = ((candidates.available >> k) & 1 == 1) & (score < best_score);
+            best = if better { k } else { best };
+            best_score = if better { score } else { best_score };
         }
         best
     }
@@ -153,15 +155,25 @@ impl Predictor {
         self.change[usize::from(fap)] = value - self.last[i];
         self.before_last[i] = self.last[i];
         self.last[i] = value;
-        let scores = &mut self.scores[i];
-        for (k, score) in scores.iter_mut().enumerate() {
-            if (candidates.available >> k) & 1 == 1 {
-                let mut miss = value.abs_diff(candidates.values[k]);
-                if q != 1 {
-                    miss /= q;
-                }
-                *score = *score - (*score >> 2) + miss.min(MISS_CAP) * 16;
+        // Four lanes of plain i32 arithmetic with no branches, which the compiler turns into SIMD:
+        // misses stay below 2^24 and scores below 2^13, so nothing overflows.
+        let mut miss = [0i32; MAX_CANDIDATES];
+        for (m, &c) in miss.iter_mut().zip(&candidates.values) {
+            let d = value.wrapping_sub(c);
+            let sign = d >> 31;
+            *m = (d ^ sign) - sign;
+        }
+        if q != 1 {
+            for m in &mut miss {
+                *m /= q as i32;
             }
+        }
+        let scores = &mut self.scores[i];
+        for k in 0..MAX_CANDIDATES {
+            let s = scores[k];
+            let charged = s - (s >> 2) + miss[k].min(MISS_CAP) * 16;
+            let on = -i32::from((candidates.available >> k) & 1);
+            scores[k] = (charged & on) | (s & !on);
         }
     }
 }

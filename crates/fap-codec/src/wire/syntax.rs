@@ -321,10 +321,12 @@ fn code_values<C: BitCoder>(
     // FAP1 and FAP2 are not low-level values.
     let low_level = FapMask::from_bits(mask.bits() & !0b11);
     let mut cands = Candidates::default();
+    // Which FAPs this frame has coded so far, by number (references are lower-numbered FAPs,
+    // `predictor::tests`, so a reference in the mask is always coded before it is needed).
+    let mut coded = [false; FAP_COUNT + 1];
     for n in low_level.iter() {
         let i = usize::from(n) - 1;
-        // References are lower-numbered FAPs (`predictor::tests`), so in the mask means already coded.
-        st.predictor.candidates(n, mask.bits() << 1, &mut cands);
+        st.predictor.candidates(n, &coded, &mut cands);
         let k = st.predictor.choose(n, &cands);
         let pred = cands.get(k);
         let q = step(n, quant);
@@ -351,6 +353,7 @@ fn code_values<C: BitCoder>(
         }
         let recon = recon.clamp(-i64::from(MAX_FAP_VALUE), i64::from(MAX_FAP_VALUE)) as i32;
         st.last_residual_zero[i] = r == 0;
+        coded[usize::from(n)] = true;
         st.predictor.record(n, &cands, recon, q as u32);
         out.values[i] = recon;
     }
