@@ -98,11 +98,9 @@ impl Candidates {
 
 impl Predictor {
     /// Back to the state after a key packet, in place.
+    #[inline]
     pub fn reset(&mut self) {
-        self.last = [0; FAP_COUNT];
-        self.before_last = [0; FAP_COUNT];
-        self.change = [0; FAP_COUNT + 1];
-        self.scores = [INITIAL_SCORES; FAP_COUNT];
+        *self = Predictor::default();
     }
 
     /// Fills `c` with the candidates for FAP `fap`; `coded[r]` says whether FAP `r` is already coded

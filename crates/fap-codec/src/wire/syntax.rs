@@ -32,22 +32,15 @@ pub(crate) struct Contexts {
 }
 
 impl Contexts {
+    /// Back to fresh contexts, in place (an inlined constant assignment: no 15 KB temporary).
+    #[inline]
     fn reset(&mut self) {
-        self.seq = SignedContexts::default();
-        self.time = SignedContexts::default();
-        self.mask_changed = Prob::new();
-        self.group_toggled = [Prob::new(); 10];
-        self.toggle = [Prob::new(); 10];
-        self.high_level_same = [Prob::new(); 2];
-        self.high_level_field = [EgContexts::default(); 7];
-        self.def = [Prob::new(); 3];
-        self.value_zero.fill([Prob::new(); 6]);
-        self.value_sign.fill(Prob::new());
-        self.value_magnitude.fill(EgContexts::default());
+        *self = Contexts::default();
     }
 }
 
 impl Default for Contexts {
+    #[inline]
     fn default() -> Self {
         Contexts {
             seq: SignedContexts::default(),
