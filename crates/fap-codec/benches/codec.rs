@@ -139,6 +139,18 @@ fn benches(c: &mut Criterion) {
             }
         })
     });
+    g.bench_function("encode_into lossless (one reused buffer)", |b| {
+        let mut packet = Vec::with_capacity(256);
+        b.iter(|| {
+            for s in &samples {
+                let mut e = WireEncoder::new(s.fps, WireOptions::default()).unwrap();
+                for f in &s.frames {
+                    e.encode_into(black_box(f), &mut packet).unwrap();
+                    black_box(&packet);
+                }
+            }
+        })
+    });
     let packets: Vec<Vec<Vec<u8>>> = samples.iter().map(|s| wire_packets(s, 0)).collect();
     g.bench_function("decode lossless", |b| {
         b.iter(|| {

@@ -58,16 +58,26 @@ impl WireEncoder {
 
     /// Encodes one frame; `frame.number` is the sequence number and must increase.
     pub fn encode(&mut self, frame: &FapFrame) -> Result<Vec<u8>, WireEncodeError> {
+        let mut packet = Vec::with_capacity(48);
+        self.encode_into(frame, &mut packet)?;
+        Ok(packet)
+    }
+
+    /// Like [`encode`](Self::encode), but writes the packet into `packet` (replacing what it held),
+    /// so that a sender can reuse one buffer for every frame. On error `packet` is left empty.
+    pub fn encode_into(&mut self, frame: &FapFrame, packet: &mut Vec<u8>) -> Result<(), WireEncodeError> {
+        packet.clear();
         self.check(frame)?;
         let key = self.key_requested || (self.options.key_interval > 0 && self.since_key >= self.options.key_interval);
         let params = key.then_some(KeyParams { quant: self.options.quant, fps: self.fps });
-        let mut enc = RangeEncoder::new();
+        let mut enc = RangeEncoder::with_buffer(std::mem::take(packet));
         let coded = code_packet(&mut enc, &mut self.state, frame, params);
         debug_assert!(coded.is_ok(), "checked frames always encode: {coded:?}");
         self.since_key = if key { 1 } else { self.since_key + 1 };
         self.key_requested = false;
         self.last_number = Some(frame.number);
-        Ok(enc.finish())
+        *packet = enc.finish();
+        Ok(())
     }
 
     fn check(&self, frame: &FapFrame) -> Result<(), WireEncodeError> {

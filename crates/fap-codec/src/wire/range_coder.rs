@@ -78,7 +78,13 @@ impl Default for RangeEncoder {
 impl RangeEncoder {
     /// A fresh encoder.
     pub fn new() -> Self {
-        RangeEncoder { low: 0, range: u32::MAX, cache: 0, pending: 0, first: true, out: Vec::with_capacity(48) }
+        RangeEncoder::with_buffer(Vec::with_capacity(48))
+    }
+
+    /// A fresh encoder that writes into `out` (cleared first), so a caller can reuse one buffer.
+    pub fn with_buffer(mut out: Vec<u8>) -> Self {
+        out.clear();
+        RangeEncoder { low: 0, range: u32::MAX, cache: 0, pending: 0, first: true, out }
     }
 
     /// Codes `bit` with an adaptive context.

@@ -37,6 +37,14 @@ fn the_encoder_writes_the_documented_example() {
     let [a, b] = example_frames();
     assert_eq!(e.encode(&a).unwrap(), EXAMPLE_KEY);
     assert_eq!(e.encode(&b).unwrap(), EXAMPLE_DELTA);
+    // The same through one reused buffer.
+    let mut e = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+    let mut packet = vec![0xAA; 40];
+    e.encode_into(&a, &mut packet).unwrap();
+    assert_eq!(packet, EXAMPLE_KEY);
+    e.encode_into(&b, &mut packet).unwrap();
+    assert_eq!(packet, EXAMPLE_DELTA);
+    assert!(e.encode_into(&b, &mut packet).is_err() && packet.is_empty());
 }
 
 fn lcg(seed: &mut u64) -> u32 {
