@@ -1,18 +1,23 @@
-//! Replays the committed fuzz corpus (`fuzz/corpus/<target>/`) through the same checks the fuzz
-//! targets run, so every case a fuzzer once found stays fixed.
+//! Replays the committed fuzz corpus (`fuzz/corpus/<target>/`, minimised with `cargo fuzz cmin`) and
+//! the crashes fuzzers found (`fuzz/regressions/<target>/`, named for the bug) through the same
+//! checks the fuzz targets run, so every case a fuzzer once found stays fixed.
 
 use std::path::PathBuf;
 
 use fap_codec::fuzz_checks;
 
 fn replay(target: &str, check: fn(&[u8])) {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/corpus")).join(target);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+    let fuzz = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz"));
+    let corpus = fuzz.join("corpus").join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
+        .unwrap_or_else(|e| panic!("{}: {e}", corpus.display()))
         .map(|e| e.unwrap().path())
         .collect();
+    assert!(!files.is_empty(), "{} holds no corpus", corpus.display());
+    if let Ok(found) = std::fs::read_dir(fuzz.join("regressions").join(target)) {
+        files.extend(found.map(|e| e.unwrap().path()));
+    }
     files.sort();
-    assert!(!files.is_empty(), "{} holds no corpus", dir.display());
     for f in files {
         let data = std::fs::read(&f).unwrap();
         let result = std::panic::catch_unwind(|| check(&data));
