@@ -1,0 +1,66 @@
+//! `cargo bench -p peri-engine`: composing a 1024×1024 texture with six active PERIs (the target is
+//! 1 ms on one core), and building one PERI.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use fap_codec::FapFrame;
+use peri_engine::peri::builder::{BuildRegion, build_ratio};
+use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
+
+fn skin(w: u32, h: u32) -> Texture {
+    let mut t = Texture::filled(w, h, [0, 0, 0]);
+    for y in 0..h {
+        for x in 0..w {
+            t.set(x, y, [(150 + x % 90) as u8, (100 + y % 80) as u8, (80 + (x + y) % 60) as u8]);
+        }
+    }
+    t
+}
+
+/// Six regions the size a 1024² face texture gives them: forehead, glabella, two canthi, two dimples.
+fn six_peris() -> Vec<Peri> {
+    let regions = [
+        ("forehead", Rect::new(262, 150, 500, 160), &[31u8, 32, 33, 34, 35, 36][..]),
+        ("glabella", Rect::new(452, 300, 120, 100), &[37, 38]),
+        ("canthus_l", Rect::new(700, 380, 110, 110), &[41, 59]),
+        ("canthus_r", Rect::new(214, 380, 110, 110), &[42, 60]),
+        ("dimple_l", Rect::new(640, 640, 90, 120), &[53]),
+        ("dimple_r", Rect::new(294, 640, 90, 120), &[54]),
+    ];
+    regions
+        .iter()
+        .map(|(name, rect, faps)| {
+            let ratios: Vec<f32> = (0..rect.area()).map(|k| 0.6 + (k % 13) as f32 * 0.05).collect();
+            let ratio = RatioImage::from_ratios(rect.width, rect.height, &ratios).unwrap();
+            let side = name.starts_with("dimple").then(|| ratio.clone());
+            let driving = faps.iter().map(|&fap| DrivingFap { fap, sign: 1.0 }).collect();
+            Peri::new(name, *rect, ratio, side, driving, 300.0).unwrap()
+        })
+        .collect()
+}
+
+fn benches(c: &mut Criterion) {
+    let base = skin(1024, 1024);
+    let peris = six_peris();
+    let mut frame = FapFrame::default();
+    for fap in [31, 32, 33, 34, 35, 36, 37, 38, 41, 42, 53, 54, 59, 60] {
+        frame.set(fap, 150);
+    }
+    frame.set(49, 30_000); // a slight head turn, so both views of the dimples act
+    let mut out = base.clone();
+    let mut composer = Composer::new();
+    c.bench_function("compose 1024x1024, six active PERIs", |b| {
+        b.iter(|| composer.compose(black_box(&base), &mut out, &peris, black_box(&frame), Blend::Exponent))
+    });
+    let neutral = skin(256, 256);
+    let expressive =
+        Texture::from_pixels(256, 256, neutral.pixels().iter().map(|p| p.map(|c| c / 2 + 40)).collect()).unwrap();
+    let region = BuildRegion { rect: Rect::new(20, 20, 200, 120), keep: vec![Rect::new(80, 60, 80, 30)], ring: 2 };
+    c.bench_function("build a 200x120 PERI", |b| {
+        b.iter(|| build_ratio(black_box(&neutral), &expressive, &region).unwrap())
+    });
+}
+
+criterion_group!(engine, benches);
+criterion_main!(engine);

@@ -1,0 +1,23 @@
+//! # peri-engine
+//!
+//! The face engine of facecast. This first part holds **PERIs**, partial expression ratio images
+//! (`shared/reference/peri-method.md`): building a ratio image from a neutral and an expressive
+//! image, and composing a texture from the PERIs a FAP frame makes visible, with the front/side blend
+//! by head yaw. The face model, the FAP-driven deformation and the renderer are still to come.
+//!
+//! The engine does no network I/O and reads no files: callers hand it textures and frames.
+//!
+//! ## Layout
+//! - [`texture`]: [`Texture`] (8-bit sRGB) and [`Rect`].
+//! - [`color`]: sRGB ↔ linear light, exactly invertible on 8-bit values.
+//! - [`peri`]: [`Peri`], [`RatioImage`], the builder and the composer.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod color;
+pub mod peri;
+pub mod texture;
+
+pub use peri::compose::{Blend, Composer};
+pub use peri::{DrivingFap, Peri, PeriError, RatioImage};
+pub use texture::{Rect, Texture};
