@@ -5,9 +5,12 @@
 //! - [`builder`]: the paper's five steps, from a neutral and an expressive image in texture space.
 //! - [`compose`]: equations (4) and (5) of `shared/reference/peri-method.md`, in linear light, only
 //!   inside PERI rectangles.
+//! - [`placement`]: a PERI moved onto another face's texture by an affine fit of its anchor feature
+//!   points.
 
 pub mod builder;
 pub mod compose;
+pub mod placement;
 pub mod ratio;
 
 use std::fmt;
