@@ -135,7 +135,7 @@ impl FaceModel {
             (fapu.mns, "MNS0 (9.15.y − 2.2.y)"),
             (fapu.mw, "MW0 (8.3.x − 8.4.x)"),
         ] {
-            if !(value > 0.0) {
+            if value.is_nan() || value <= 0.0 {
                 return Err(ModelError::BadFapu(name));
             }
         }
