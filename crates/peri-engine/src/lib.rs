@@ -3,12 +3,14 @@
 //! The face engine of facecast. This first part holds **PERIs**, partial expression ratio images
 //! (`shared/reference/peri-method.md`): building a ratio image from a neutral and an expressive
 //! image, and composing a texture from the PERIs a FAP frame makes visible, with the front/side blend
-//! by head yaw; and the face model's mesh and feature points. The FAP-driven deformation, the model
-//! loader's folder format and the renderer are still to come.
+//! by head yaw; and the face model's mesh and feature points. The FAP-driven deformation covers the
+//! translational FAPs; the rotations, the model loader's folder format and the renderer are still
+//! to come.
 //!
 //! The engine does no network I/O and reads no files: callers hand it textures and frames.
 //!
 //! ## Layout
+//! - [`deform`]: [`DeformationBasis`], the sparse per-FAP displacement basis (translational FAPs).
 //! - [`model`]: [`FaceModel`] (a mesh with MPEG-4 feature points, checked) and its FAPU; an OBJ
 //!   parser.
 //! - [`texture`]: [`Texture`] (8-bit sRGB) and [`Rect`].
@@ -18,10 +20,12 @@
 #![deny(missing_docs)]
 
 pub mod color;
+pub mod deform;
 pub mod model;
 pub mod peri;
 pub mod texture;
 
+pub use deform::DeformationBasis;
 pub use model::{FaceModel, Mesh, ModelError};
 pub use peri::compose::{Blend, Composer};
 pub use peri::{DrivingFap, Peri, PeriError, RatioImage};

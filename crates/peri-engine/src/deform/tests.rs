@@ -1,0 +1,152 @@
+//! The basis on a synthetic face: a flat grid with every feature point the translational FAPs need.
+
+use std::collections::BTreeMap;
+
+use fap_codec::{FAP_TABLE, FapFrame, FapMask, FeaturePoint};
+use glam::Vec3;
+
+use super::*;
+use crate::model::{FaceModel, parse_obj};
+
+/// Feature points of a flat face (+x is the face's own left, +y up), in model units.
+const POINTS: &[(u8, u8, [f32; 3])] = &[
+    (2, 1, [0.0, -4.0, 0.0]),
+    (2, 2, [0.0, 1.0, 0.0]),
+    (2, 3, [0.0, 0.6, 0.0]),
+    (2, 4, [1.5, 0.8, 0.0]),
+    (2, 5, [-1.5, 0.8, 0.0]),
+    (2, 6, [0.8, 1.0, 0.0]),
+    (2, 7, [-0.8, 1.0, 0.0]),
+    (2, 8, [0.8, 0.6, 0.0]),
+    (2, 9, [-0.8, 0.6, 0.0]),
+    (2, 10, [0.0, -3.0, 0.0]),
+    (3, 1, [3.0, 10.4, 0.0]),
+    (3, 2, [-3.0, 10.4, 0.0]),
+    (3, 3, [3.0, 9.6, 0.0]),
+    (3, 4, [-3.0, 9.6, 0.0]),
+    (3, 5, [3.0, 10.0, 0.0]),
+    (3, 6, [-3.0, 10.0, 0.0]),
+    (4, 1, [1.0, 12.0, 0.0]),
+    (4, 2, [-1.0, 12.0, 0.0]),
+    (4, 3, [3.0, 12.5, 0.0]),
+    (4, 4, [-3.0, 12.5, 0.0]),
+    (4, 5, [5.0, 12.0, 0.0]),
+    (4, 6, [-5.0, 12.0, 0.0]),
+    (5, 1, [4.0, 3.0, 0.0]),
+    (5, 2, [-4.0, 3.0, 0.0]),
+    (5, 3, [3.5, 5.0, 0.0]),
+    (5, 4, [-3.5, 5.0, 0.0]),
+    (6, 1, [0.0, 0.8, -0.5]),
+    (6, 2, [0.0, 0.8, -1.5]),
+    (8, 1, [0.0, 1.6, 0.0]),
+    (8, 2, [0.0, 0.0, 0.0]),
+    (8, 3, [2.5, 0.8, 0.0]),
+    (8, 4, [-2.5, 0.8, 0.0]),
+    (8, 5, [1.2, 1.5, 0.0]),
+    (8, 6, [-1.2, 1.5, 0.0]),
+    (8, 7, [1.2, 0.1, 0.0]),
+    (8, 8, [-1.2, 0.1, 0.0]),
+    (9, 1, [1.0, 5.5, 0.0]),
+    (9, 2, [-1.0, 5.5, 0.0]),
+    (9, 3, [0.0, 6.0, 1.0]),
+    (9, 15, [0.0, 5.0, 0.0]),
+    (10, 1, [7.0, 9.0, 0.0]),
+    (10, 2, [-7.0, 9.0, 0.0]),
+    (10, 3, [7.5, 8.0, 0.0]),
+    (10, 4, [-7.5, 8.0, 0.0]),
+];
+
+/// A 41×41 grid over x in −10..10, y in −6..14, then the feature points as extra positions.
+fn face() -> FaceModel {
+    let mut obj = String::new();
+    for j in 0..41 {
+        for i in 0..41 {
+            obj += &format!("v {} {} 0\n", -10.0 + i as f32 * 0.5, -6.0 + j as f32 * 0.5);
+        }
+    }
+    for j in 0..40 {
+        for i in 0..40 {
+            let a = j * 41 + i + 1;
+            obj += &format!("f {} {} {}\nf {} {} {}\n", a, a + 1, a + 42, a, a + 42, a + 41);
+        }
+    }
+    for (_, _, p) in POINTS {
+        obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+    }
+    let mesh = parse_obj(&obj).unwrap();
+    let first = 41 * 41;
+    let fps: BTreeMap<FeaturePoint, u32> =
+        POINTS.iter().enumerate().map(|(k, (g, i, _))| (FeaturePoint::new(*g, *i), (first + k) as u32)).collect();
+    let mut animated = FapMask::EMPTY;
+    for n in (3..=68).filter(|&n| translational(n)) {
+        animated.set(n, true);
+    }
+    FaceModel::new(mesh, fps, animated).unwrap()
+}
+
+#[test]
+fn every_translational_fap_moves_its_feature_point_by_value_times_fapu_along_its_direction() {
+    let model = face();
+    let fapu = model.fapu().unwrap();
+    let basis = DeformationBasis::new(&model, &RegionMap::new()).unwrap();
+    let mut out = Vec::new();
+    for n in (3..=68u8).filter(|&n| translational(n)) {
+        let info = &FAP_TABLE[usize::from(n) - 1];
+        let point = info.feature_points[0];
+        let unit = fapu.unit_size(info.unit) as f32;
+        for value in [250, -120] {
+            let mut frame = FapFrame::default();
+            frame.set(n, value);
+            basis.deform(&model.mesh.positions, &frame, &mut out);
+            let i = model.feature_points[&point] as usize;
+            let moved = out[i] - model.mesh.positions[i];
+            let want = Vec3::from_array(info.xface_direction).normalize() * unit * value as f32;
+            // Within 1e-4 of the motion (value × FAPU): f32 positions far from the origin cannot
+            // resolve 1e-4 of one FAPU itself (IRISD here is 0.8/1024 model units).
+            assert!(
+                (moved - want).length() <= 1e-4 * want.length(),
+                "FAP{n} {}: moved {moved}, want {want}",
+                info.name
+            );
+            // Nothing beyond the radius moves.
+            let rho = radius(n, &fapu);
+            let centre = model.mesh.positions[i];
+            for (k, (p, q)) in model.mesh.positions.iter().zip(&out).enumerate() {
+                if p.distance(centre) >= rho {
+                    assert_eq!(p, q, "FAP{n} moved position {k} outside its radius");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_region_keeps_the_upper_lips_faps_off_the_lower_lip() {
+    let model = face();
+    // lower_t_midlip (FAP4) may move only what lies at or above the lip line (y ≥ 0.8).
+    let upper: Vec<u32> =
+        model.mesh.positions.iter().enumerate().filter(|(_, p)| p.y >= 0.8).map(|(i, _)| i as u32).collect();
+    let regions: RegionMap = [(4u8, upper)].into_iter().collect();
+    let basis = DeformationBasis::new(&model, &regions).unwrap();
+    let mut frame = FapFrame::default();
+    frame.set(4, 300);
+    let mut out = Vec::new();
+    basis.deform(&model.mesh.positions, &frame, &mut out);
+    let lower = model.feature_points[&FeaturePoint::new(2, 3)] as usize;
+    let upper = model.feature_points[&FeaturePoint::new(2, 2)] as usize;
+    assert_eq!(out[lower], model.mesh.positions[lower], "the lower lip stays");
+    assert!(out[upper].y < model.mesh.positions[upper].y, "the upper lip goes down");
+    // Without the region the lower lip (0.4 below) would have followed.
+    let free = DeformationBasis::new(&model, &RegionMap::new()).unwrap();
+    free.deform(&model.mesh.positions, &frame, &mut out);
+    assert!(out[lower].y < model.mesh.positions[lower].y);
+}
+
+#[test]
+fn rotational_faps_are_not_in_the_basis_yet() {
+    let basis = DeformationBasis::new(&face(), &RegionMap::new()).unwrap();
+    for n in [3u8, 23, 24, 25, 26, 29, 30, 47, 48, 49, 50] {
+        assert!(!translational(n) && basis.entries(n).is_empty(), "FAP{n}");
+    }
+    assert!(translational(4) && !basis.entries(4).is_empty());
+}
