@@ -8,14 +8,19 @@
 //! FAP to some positions (the upper lip's FAPs to the upper lip), which is how upper and lower lips
 //! move independently.
 //!
-//! **Not here yet** (they are rotations, not translations): `open_jaw` (FAP3) rotating the jaw, the
-//! eyeball rotations (FAP23–26), `tongue_roll` (FAP47), the head rotations (FAP48–50), pupil
-//! dilation (FAP29–30), and FAP1/FAP2 profiles. [`translational`] says which FAPs the basis covers.
+//! Rotations come after the blend, from a [`Rig`]: `open_jaw` (FAP3) turns the jaw region about the
+//! jaw pivot by the angle that lowers the chin (2.1) by `value × MNS`, and the head FAPs (48 pitch,
+//! 49 yaw, 50 roll; AU = 1e-5 rad) turn the head region about the neck pivot, as `Ry(yaw) · Rx(pitch)
+//! · Rz(roll)` (our order). Signs follow the FAP table: a positive pitch lowers the nose, a positive
+//! yaw turns it to the face's own left (+x), a positive roll tips the crown to the face's right.
+//!
+//! **Not here yet**: the eyeball rotations (FAP23–26), `tongue_roll` (FAP47), pupil dilation
+//! (FAP29–30), and FAP1/FAP2 profiles. [`translational`] says which FAPs the basis blends.
 
 use std::collections::BTreeMap;
 
 use fap_codec::{FAP_COUNT, FAP_TABLE, FapFrame, FapUnit, Fapu};
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use crate::model::{FaceModel, ModelError};
 
@@ -43,16 +48,39 @@ pub fn radius(n: u8, fapu: &Fapu) -> f32 {
 /// its radius.
 pub type RegionMap = BTreeMap<u8, Vec<u32>>;
 
-/// The sparse per-FAP displacement basis of one model.
+/// The rotating parts of a face: pivots and the positions that turn about them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rig {
+    /// The jaw's hinge and the positions of the jaw (chin, lower lip, lower teeth).
+    pub jaw: Option<(Vec3, Vec<u32>)>,
+    /// The neck pivot (feature point 7.1 when the model has it) and the head's positions (`None`:
+    /// every position).
+    pub head: Option<(Vec3, Option<Vec<u32>>)>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Jaw {
+    pivot: Vec3,
+    positions: Vec<u32>,
+    /// The chin (2.1) relative to the pivot.
+    chin: Vec3,
+    /// One MNS in model units.
+    mns: f32,
+}
+
+/// The sparse per-FAP displacement basis of one model, and its rig.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeformationBasis {
     /// Per FAP number − 1: `(position, displacement per unit of FAP value)`.
     entries: Vec<Vec<(u32, Vec3)>>,
+    jaw: Option<Jaw>,
+    head: Option<(Vec3, Option<Vec<u32>>)>,
 }
 
 impl DeformationBasis {
-    /// The basis of `model` for every translational FAP whose feature points it defines.
-    pub fn new(model: &FaceModel, regions: &RegionMap) -> Result<Self, ModelError> {
+    /// The basis of `model` for every translational FAP whose feature points it defines, and the
+    /// rotations `rig` gives (the jaw needs feature point 2.1).
+    pub fn new(model: &FaceModel, regions: &RegionMap, rig: &Rig) -> Result<Self, ModelError> {
         let fapu = model.fapu()?;
         let mut entries = vec![Vec::new(); FAP_COUNT];
         for n in (3..=FAP_COUNT as u8).filter(|&n| translational(n)) {
@@ -84,7 +112,16 @@ impl DeformationBasis {
                 }
             }
         }
-        Ok(DeformationBasis { entries })
+        let jaw = match &rig.jaw {
+            Some((pivot, positions)) => {
+                let chin_point = fap_codec::FeaturePoint::new(2, 1);
+                let chin =
+                    model.point(chin_point).ok_or(ModelError::MissingFeaturePoint { fap: 3, point: chin_point })?;
+                Some(Jaw { pivot: *pivot, positions: positions.clone(), chin: chin - *pivot, mns: fapu.mns as f32 })
+            }
+            None => None,
+        };
+        Ok(DeformationBasis { entries, jaw, head: rig.head.clone() })
     }
 
     /// The `(position, displacement per unit)` entries of FAP `n`.
@@ -92,8 +129,8 @@ impl DeformationBasis {
         self.entries.get(usize::from(n).wrapping_sub(1)).map_or(&[], Vec::as_slice)
     }
 
-    /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs. `out` is resized
-    /// to `rest`.
+    /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs, then the jaw and
+    /// head rotations. `out` is resized to `rest`.
     pub fn deform(&self, rest: &[Vec3], frame: &FapFrame, out: &mut Vec<Vec3>) {
         out.clear();
         out.extend_from_slice(rest);
@@ -108,7 +145,47 @@ impl DeformationBasis {
                 }
             }
         }
+        if let (Some(jaw), Some(value)) = (&self.jaw, frame.get(3)) {
+            let angle = jaw_angle(jaw.chin, value as f32 * jaw.mns);
+            let turn = Quat::from_rotation_x(angle);
+            for &i in &jaw.positions {
+                if let Some(p) = out.get_mut(i as usize) {
+                    *p = jaw.pivot + turn * (*p - jaw.pivot);
+                }
+            }
+        }
+        if let Some((pivot, positions)) = &self.head {
+            let au = |n: u8| frame.get(n).unwrap_or(0) as f32 * 1e-5;
+            let (pitch, yaw, roll) = (au(48), au(49), au(50));
+            if pitch != 0.0 || yaw != 0.0 || roll != 0.0 {
+                let turn = Quat::from_rotation_y(yaw) * Quat::from_rotation_x(pitch) * Quat::from_rotation_z(roll);
+                let apply = |p: Vec3| *pivot + turn * (p - *pivot);
+                match positions {
+                    Some(list) => {
+                        for &i in list {
+                            if let Some(p) = out.get_mut(i as usize) {
+                                *p = apply(*p);
+                            }
+                        }
+                    }
+                    None => out.iter_mut().for_each(|p| *p = apply(*p)),
+                }
+            }
+        }
     }
+}
+
+/// The rotation about +x (a positive angle lowers what lies in front of the pivot) that lowers a
+/// chin at `chin` (relative to the pivot) by `drop`, clamped to what the jaw's reach allows.
+fn jaw_angle(chin: Vec3, drop: f32) -> f32 {
+    // y(φ) = oy·cos φ − oz·sin φ = R·cos(φ + β), with cos β = oy / R, sin β = oz / R.
+    let (oy, oz) = (chin.y, chin.z);
+    let r = (oy * oy + oz * oz).sqrt();
+    if r == 0.0 {
+        return 0.0;
+    }
+    let beta = oz.atan2(oy);
+    ((oy - drop) / r).clamp(-1.0, 1.0).acos() - beta
 }
 
 #[cfg(test)]

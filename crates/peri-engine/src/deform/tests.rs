@@ -88,7 +88,7 @@ fn face() -> FaceModel {
 fn every_translational_fap_moves_its_feature_point_by_value_times_fapu_along_its_direction() {
     let model = face();
     let fapu = model.fapu().unwrap();
-    let basis = DeformationBasis::new(&model, &RegionMap::new()).unwrap();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
     let mut out = Vec::new();
     for n in (3..=68u8).filter(|&n| translational(n)) {
         let info = &FAP_TABLE[usize::from(n) - 1];
@@ -127,7 +127,7 @@ fn a_region_keeps_the_upper_lips_faps_off_the_lower_lip() {
     let upper: Vec<u32> =
         model.mesh.positions.iter().enumerate().filter(|(_, p)| p.y >= 0.8).map(|(i, _)| i as u32).collect();
     let regions: RegionMap = [(4u8, upper)].into_iter().collect();
-    let basis = DeformationBasis::new(&model, &regions).unwrap();
+    let basis = DeformationBasis::new(&model, &regions, &Rig::default()).unwrap();
     let mut frame = FapFrame::default();
     frame.set(4, 300);
     let mut out = Vec::new();
@@ -137,16 +137,84 @@ fn a_region_keeps_the_upper_lips_faps_off_the_lower_lip() {
     assert_eq!(out[lower], model.mesh.positions[lower], "the lower lip stays");
     assert!(out[upper].y < model.mesh.positions[upper].y, "the upper lip goes down");
     // Without the region the lower lip (0.4 below) would have followed.
-    let free = DeformationBasis::new(&model, &RegionMap::new()).unwrap();
+    let free = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
     free.deform(&model.mesh.positions, &frame, &mut out);
     assert!(out[lower].y < model.mesh.positions[lower].y);
 }
 
 #[test]
 fn rotational_faps_are_not_in_the_basis_yet() {
-    let basis = DeformationBasis::new(&face(), &RegionMap::new()).unwrap();
+    let basis = DeformationBasis::new(&face(), &RegionMap::new(), &Rig::default()).unwrap();
     for n in [3u8, 23, 24, 25, 26, 29, 30, 47, 48, 49, 50] {
+        // (FAP3 and FAP48–50 are rotations of the rig; the others are not done yet.)
         assert!(!translational(n) && basis.entries(n).is_empty(), "FAP{n}");
     }
     assert!(translational(4) && !basis.entries(4).is_empty());
+}
+
+/// The jaw: every position below the lip line (y < 0.8) hinges about a pivot behind and above the
+/// mouth, as a real jaw does.
+fn jaw_rig(model: &FaceModel) -> Rig {
+    let jaw: Vec<u32> =
+        model.mesh.positions.iter().enumerate().filter(|(_, p)| p.y < 0.8).map(|(i, _)| i as u32).collect();
+    Rig { jaw: Some((Vec3::new(0.0, 3.0, -6.0), jaw)), head: Some((Vec3::new(0.0, -8.0, -5.0), None)) }
+}
+
+#[test]
+fn opening_the_jaw_lowers_the_chin_by_value_times_mns_and_separates_the_lips() {
+    let model = face();
+    let mns = model.fapu().unwrap().mns as f32;
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &jaw_rig(&model)).unwrap();
+    let at = |p: (u8, u8)| model.feature_points[&FeaturePoint::new(p.0, p.1)] as usize;
+    let (chin, upper, lower) = (at((2, 1)), at((2, 2)), at((2, 3)));
+    let rest = &model.mesh.positions;
+    let mut out = Vec::new();
+    for value in [100, 400, -50] {
+        let mut frame = FapFrame::default();
+        frame.set(3, value);
+        basis.deform(rest, &frame, &mut out);
+        let drop = rest[chin].y - out[chin].y;
+        let want = value as f32 * mns;
+        assert!((drop - want).abs() <= 1e-4 * want.abs(), "open_jaw {value}: chin dropped {drop}, want {want}");
+        let gap = (out[upper].y - out[lower].y) - (rest[upper].y - rest[lower].y);
+        if value > 0 {
+            assert!(gap > 0.0, "open_jaw {value}: the lips should part, gap grew by {gap}");
+        }
+        assert_eq!(out[upper], rest[upper], "the upper lip is not part of the jaw");
+    }
+}
+
+#[test]
+fn head_yaw_turns_the_head_by_its_angle() {
+    let model = face();
+    let rig = jaw_rig(&model);
+    let pivot = rig.head.as_ref().unwrap().0;
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let nose = model.feature_points[&FeaturePoint::new(9, 3)] as usize;
+    let rest = &model.mesh.positions;
+    let mut out = Vec::new();
+    for au in [30_000i32, -78_540, 157_080] {
+        let mut frame = FapFrame::default();
+        frame.set(49, au);
+        basis.deform(rest, &frame, &mut out);
+        let (a, b) = (rest[nose] - pivot, out[nose] - pivot);
+        let turned = b.x.atan2(b.z) - a.x.atan2(a.z);
+        assert!((turned - au as f32 * 1e-5).abs() < 1e-5, "yaw {au}: turned {turned} rad");
+        assert!((a.y - b.y).abs() < 1e-5 && (a.length() - b.length()).abs() < 1e-4);
+    }
+    // A positive yaw turns the nose to the face's own left (+x).
+    let mut frame = FapFrame::default();
+    frame.set(49, 10_000);
+    basis.deform(rest, &frame, &mut out);
+    assert!(out[nose].x > rest[nose].x);
+    // Positive pitch lowers the nose; positive roll tips the crown to the face's right (−x).
+    let mut frame = FapFrame::default();
+    frame.set(48, 10_000);
+    basis.deform(rest, &frame, &mut out);
+    assert!(out[nose].y < rest[nose].y);
+    let brow = model.feature_points[&FeaturePoint::new(4, 1)] as usize;
+    let mut frame = FapFrame::default();
+    frame.set(50, 10_000);
+    basis.deform(rest, &frame, &mut out);
+    assert!(out[brow].x < rest[brow].x);
 }
