@@ -1,10 +1,13 @@
-//! `cargo bench -p peri-engine`: composing a 1024×1024 texture with six active PERIs (the target is
-//! 1 ms on one core), and building one PERI.
+//! `cargo bench -p peri-engine`: deforming a 6 000-position model with every FAP set (target 100 µs
+//! on one core), composing a 1024×1024 texture with six active PERIs (target 1 ms), and building one
+//! PERI.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fap_codec::FapFrame;
+use peri_engine::deform::{DeformationBasis, RegionMap};
+use peri_engine::model::synthetic::flat_face;
 use peri_engine::peri::builder::{BuildRegion, build_ratio};
 use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
 
@@ -41,6 +44,18 @@ fn six_peris() -> Vec<Peri> {
 }
 
 fn benches(c: &mut Criterion) {
+    // 77 × 77 cells: 6 084 grid positions plus the feature points.
+    let (model, rig) = flat_face(77);
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let mut every = FapFrame::default();
+    for n in 3..=68u8 {
+        every.set(n, if matches!(n, 48..=50) { 20_000 } else { 150 });
+    }
+    let mut moved = Vec::new();
+    c.bench_function(&format!("deform {} positions, every FAP set", model.mesh.positions.len()), |b| {
+        b.iter(|| basis.deform(black_box(&model.mesh.positions), black_box(&every), &mut moved))
+    });
+
     let base = skin(1024, 1024);
     let peris = six_peris();
     let mut frame = FapFrame::default();

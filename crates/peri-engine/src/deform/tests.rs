@@ -1,87 +1,14 @@
 //! The basis on a synthetic face: a flat grid with every feature point the translational FAPs need.
 
-use std::collections::BTreeMap;
-
-use fap_codec::{FAP_TABLE, FapFrame, FapMask, FeaturePoint};
+use fap_codec::{FAP_TABLE, FapFrame, FeaturePoint};
 use glam::Vec3;
 
 use super::*;
-use crate::model::{FaceModel, parse_obj};
+use crate::model::FaceModel;
+use crate::model::synthetic::flat_face;
 
-/// Feature points of a flat face (+x is the face's own left, +y up), in model units.
-const POINTS: &[(u8, u8, [f32; 3])] = &[
-    (2, 1, [0.0, -4.0, 0.0]),
-    (2, 2, [0.0, 1.0, 0.0]),
-    (2, 3, [0.0, 0.6, 0.0]),
-    (2, 4, [1.5, 0.8, 0.0]),
-    (2, 5, [-1.5, 0.8, 0.0]),
-    (2, 6, [0.8, 1.0, 0.0]),
-    (2, 7, [-0.8, 1.0, 0.0]),
-    (2, 8, [0.8, 0.6, 0.0]),
-    (2, 9, [-0.8, 0.6, 0.0]),
-    (2, 10, [0.0, -3.0, 0.0]),
-    (3, 1, [3.0, 10.4, 0.0]),
-    (3, 2, [-3.0, 10.4, 0.0]),
-    (3, 3, [3.0, 9.6, 0.0]),
-    (3, 4, [-3.0, 9.6, 0.0]),
-    (3, 5, [3.0, 10.0, 0.0]),
-    (3, 6, [-3.0, 10.0, 0.0]),
-    (4, 1, [1.0, 12.0, 0.0]),
-    (4, 2, [-1.0, 12.0, 0.0]),
-    (4, 3, [3.0, 12.5, 0.0]),
-    (4, 4, [-3.0, 12.5, 0.0]),
-    (4, 5, [5.0, 12.0, 0.0]),
-    (4, 6, [-5.0, 12.0, 0.0]),
-    (5, 1, [4.0, 3.0, 0.0]),
-    (5, 2, [-4.0, 3.0, 0.0]),
-    (5, 3, [3.5, 5.0, 0.0]),
-    (5, 4, [-3.5, 5.0, 0.0]),
-    (6, 1, [0.0, 0.8, -0.5]),
-    (6, 2, [0.0, 0.8, -1.5]),
-    (8, 1, [0.0, 1.6, 0.0]),
-    (8, 2, [0.0, 0.0, 0.0]),
-    (8, 3, [2.5, 0.8, 0.0]),
-    (8, 4, [-2.5, 0.8, 0.0]),
-    (8, 5, [1.2, 1.5, 0.0]),
-    (8, 6, [-1.2, 1.5, 0.0]),
-    (8, 7, [1.2, 0.1, 0.0]),
-    (8, 8, [-1.2, 0.1, 0.0]),
-    (9, 1, [1.0, 5.5, 0.0]),
-    (9, 2, [-1.0, 5.5, 0.0]),
-    (9, 3, [0.0, 6.0, 1.0]),
-    (9, 15, [0.0, 5.0, 0.0]),
-    (10, 1, [7.0, 9.0, 0.0]),
-    (10, 2, [-7.0, 9.0, 0.0]),
-    (10, 3, [7.5, 8.0, 0.0]),
-    (10, 4, [-7.5, 8.0, 0.0]),
-];
-
-/// A 41×41 grid over x in −10..10, y in −6..14, then the feature points as extra positions.
 fn face() -> FaceModel {
-    let mut obj = String::new();
-    for j in 0..41 {
-        for i in 0..41 {
-            obj += &format!("v {} {} 0\n", -10.0 + i as f32 * 0.5, -6.0 + j as f32 * 0.5);
-        }
-    }
-    for j in 0..40 {
-        for i in 0..40 {
-            let a = j * 41 + i + 1;
-            obj += &format!("f {} {} {}\nf {} {} {}\n", a, a + 1, a + 42, a, a + 42, a + 41);
-        }
-    }
-    for (_, _, p) in POINTS {
-        obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
-    }
-    let mesh = parse_obj(&obj).unwrap();
-    let first = 41 * 41;
-    let fps: BTreeMap<FeaturePoint, u32> =
-        POINTS.iter().enumerate().map(|(k, (g, i, _))| (FeaturePoint::new(*g, *i), (first + k) as u32)).collect();
-    let mut animated = FapMask::EMPTY;
-    for n in (3..=68).filter(|&n| translational(n)) {
-        animated.set(n, true);
-    }
-    FaceModel::new(mesh, fps, animated).unwrap()
+    flat_face(40).0
 }
 
 #[test]
@@ -152,12 +79,8 @@ fn rotational_faps_are_not_in_the_basis_yet() {
     assert!(translational(4) && !basis.entries(4).is_empty());
 }
 
-/// The jaw: every position below the lip line (y < 0.8) hinges about a pivot behind and above the
-/// mouth, as a real jaw does.
-fn jaw_rig(model: &FaceModel) -> Rig {
-    let jaw: Vec<u32> =
-        model.mesh.positions.iter().enumerate().filter(|(_, p)| p.y < 0.8).map(|(i, _)| i as u32).collect();
-    Rig { jaw: Some((Vec3::new(0.0, 3.0, -6.0), jaw)), head: Some((Vec3::new(0.0, -8.0, -5.0), None)) }
+fn jaw_rig(_model: &FaceModel) -> Rig {
+    flat_face(40).1
 }
 
 #[test]

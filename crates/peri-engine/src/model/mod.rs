@@ -2,6 +2,7 @@
 //! need, and its FAPU.
 
 pub mod obj;
+pub mod synthetic;
 
 use std::collections::BTreeMap;
 use std::fmt;
