@@ -14,8 +14,10 @@
 //! · Rz(roll)` (our order). Signs follow the FAP table: a positive pitch lowers the nose, a positive
 //! yaw turns it to the face's own left (+x), a positive roll tips the crown to the face's right.
 //!
-//! **Not here yet**: the eyeball rotations (FAP23–26), `tongue_roll` (FAP47), pupil dilation
-//! (FAP29–30), and FAP1/FAP2 profiles. [`translational`] says which FAPs the basis blends.
+//! The eyeballs (FAP23–26, AU) turn about their centres the same way, before the head carries them.
+//!
+//! **Not here yet**: `tongue_roll` (FAP47), pupil dilation (FAP29–30), and FAP1/FAP2 profiles.
+//! [`translational`] says which FAPs the basis blends.
 
 use std::collections::BTreeMap;
 
@@ -56,6 +58,8 @@ pub struct Rig {
     /// The neck pivot (feature point 7.1 when the model has it) and the head's positions (`None`:
     /// every position).
     pub head: Option<(Vec3, Option<Vec<u32>>)>,
+    /// The eyeballs, left then right: each centre and the positions of that eyeball.
+    pub eyes: [Option<(Vec3, Vec<u32>)>; 2],
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -75,6 +79,7 @@ pub struct DeformationBasis {
     entries: Vec<Vec<(u32, Vec3)>>,
     jaw: Option<Jaw>,
     head: Option<(Vec3, Option<Vec<u32>>)>,
+    eyes: [Option<(Vec3, Vec<u32>)>; 2],
 }
 
 impl DeformationBasis {
@@ -121,7 +126,7 @@ impl DeformationBasis {
             }
             None => None,
         };
-        Ok(DeformationBasis { entries, jaw, head: rig.head.clone() })
+        Ok(DeformationBasis { entries, jaw, head: rig.head.clone(), eyes: rig.eyes.clone() })
     }
 
     /// The `(position, displacement per unit)` entries of FAP `n`.
@@ -151,6 +156,21 @@ impl DeformationBasis {
             for &i in &jaw.positions {
                 if let Some(p) = out.get_mut(i as usize) {
                     *p = jaw.pivot + turn * (*p - jaw.pivot);
+                }
+            }
+        }
+        // Eyeballs turn about their centres before the head carries them: yaw (23 left eye, 24 right)
+        // toward the face's left is positive, pitch (25, 26) downward is positive.
+        for (eye, (yaw_fap, pitch_fap)) in self.eyes.iter().zip([(23u8, 25u8), (24, 26)]) {
+            let Some((centre, positions)) = eye else { continue };
+            let au = |n: u8| frame.get(n).unwrap_or(0) as f32 * 1e-5;
+            let (yaw, pitch) = (au(yaw_fap), au(pitch_fap));
+            if yaw != 0.0 || pitch != 0.0 {
+                let turn = Quat::from_rotation_y(yaw) * Quat::from_rotation_x(pitch);
+                for &i in positions {
+                    if let Some(p) = out.get_mut(i as usize) {
+                        *p = *centre + turn * (*p - *centre);
+                    }
                 }
             }
         }

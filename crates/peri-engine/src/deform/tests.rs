@@ -73,7 +73,7 @@ fn a_region_keeps_the_upper_lips_faps_off_the_lower_lip() {
 fn rotational_faps_are_not_in_the_basis_yet() {
     let basis = DeformationBasis::new(&face(), &RegionMap::new(), &Rig::default()).unwrap();
     for n in [3u8, 23, 24, 25, 26, 29, 30, 47, 48, 49, 50] {
-        // (FAP3 and FAP48–50 are rotations of the rig; the others are not done yet.)
+        // (FAP3, 23–26 and 48–50 are rotations of the rig; the others are not done yet.)
         assert!(!translational(n) && basis.entries(n).is_empty(), "FAP{n}");
     }
     assert!(translational(4) && !basis.entries(4).is_empty());
@@ -140,4 +140,27 @@ fn head_yaw_turns_the_head_by_its_angle() {
     frame.set(50, 10_000);
     basis.deform(rest, &frame, &mut out);
     assert!(out[brow].x < rest[brow].x);
+}
+
+#[test]
+fn eyeball_faps_turn_only_their_own_eyeball() {
+    let model = face();
+    let left = model.feature_points[&FeaturePoint::new(3, 5)];
+    let right = model.feature_points[&FeaturePoint::new(3, 6)];
+    let centre_l = model.mesh.positions[left as usize] - Vec3::new(0.0, 0.0, 1.0);
+    let centre_r = model.mesh.positions[right as usize] - Vec3::new(0.0, 0.0, 1.0);
+    let rig = Rig { eyes: [Some((centre_l, vec![left])), Some((centre_r, vec![right]))], ..Rig::default() };
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let rest = &model.mesh.positions;
+    let mut out = Vec::new();
+    let mut frame = FapFrame::default();
+    frame.set(23, 20_000); // left eye looks 0.2 rad to the face's left
+    frame.set(26, 10_000); // right eye looks 0.1 rad down
+    basis.deform(rest, &frame, &mut out);
+    let l = out[left as usize] - centre_l;
+    assert!((l.x.atan2(l.z) - 0.2).abs() < 1e-5, "{l}");
+    let r = out[right as usize] - centre_r;
+    assert!(((-r.y).atan2(r.z) - 0.1).abs() < 1e-5, "{r}");
+    let moved = rest.iter().zip(&out).filter(|(a, b)| a != b).count();
+    assert_eq!(moved, 2, "only the two pupils move");
 }

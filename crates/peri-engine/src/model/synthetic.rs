@@ -92,6 +92,10 @@ pub fn flat_face(cells: u32) -> (FaceModel, Rig) {
     let model = FaceModel::new(mesh, fps, animated).expect("the synthetic face is a valid model");
     let jaw: Vec<u32> =
         model.mesh.positions.iter().enumerate().filter(|(_, p)| p.y < 0.8).map(|(i, _)| i as u32).collect();
-    let rig = Rig { jaw: Some((Vec3::new(0.0, 3.0, -6.0), jaw)), head: Some((Vec3::new(0.0, -8.0, -5.0), None)) };
+    let rig = Rig {
+        jaw: Some((Vec3::new(0.0, 3.0, -6.0), jaw)),
+        head: Some((Vec3::new(0.0, -8.0, -5.0), None)),
+        eyes: [None, None],
+    };
     (model, rig)
 }
