@@ -16,8 +16,11 @@
 //!
 //! The eyeballs (FAP23–26, AU) turn about their centres the same way, before the head carries them.
 //!
-//! **Not here yet**: `tongue_roll` (FAP47), pupil dilation (FAP29–30), and FAP1/FAP2 profiles.
-//! [`translational`] says which FAPs the basis blends.
+//! FAP1 and FAP2 become low-level values first ([`high_level`]: facecast's viseme and expression
+//! profiles), with the frame's FAP3–68 on top.
+//!
+//! **Not here yet**: `tongue_roll` (FAP47) and pupil dilation (FAP29–30). [`translational`] says
+//! which FAPs the basis blends.
 
 use std::collections::BTreeMap;
 
@@ -25,6 +28,8 @@ use fap_codec::{FAP_COUNT, FAP_TABLE, FapFrame, FapUnit, Fapu};
 use glam::{Quat, Vec3};
 
 use crate::model::{FaceModel, ModelError};
+
+pub mod high_level;
 
 /// Whether the basis covers FAP `n`: every low-level FAP that translates its feature point.
 pub fn translational(n: u8) -> bool {
@@ -134,9 +139,11 @@ impl DeformationBasis {
         self.entries.get(usize::from(n).wrapping_sub(1)).map_or(&[], Vec::as_slice)
     }
 
-    /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs, then the jaw and
-    /// head rotations. `out` is resized to `rest`.
+    /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs (FAP1/FAP2 turned
+    /// into their profiles first), then the jaw, eyeball and head rotations. `out` is resized to
+    /// `rest`.
     pub fn deform(&self, rest: &[Vec3], frame: &FapFrame, out: &mut Vec<Vec3>) {
+        let frame = &high_level::effective_frame(frame);
         out.clear();
         out.extend_from_slice(rest);
         for n in frame.mask.iter().filter(|&n| translational(n)) {
