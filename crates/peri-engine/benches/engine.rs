@@ -1,6 +1,6 @@
 //! `cargo bench -p peri-engine`: deforming a 6 000-position model with every FAP set (target 100 µs
-//! on one core), composing a 1024×1024 texture with six active PERIs (target 1 ms), and building one
-//! PERI.
+//! on one core), composing a 1024×1024 texture with six active PERIs (target 1 ms), rendering a
+//! 512×512 frame (target 6 ms), and building one PERI.
 
 use std::hint::black_box;
 
@@ -9,6 +9,7 @@ use fap_codec::FapFrame;
 use peri_engine::deform::{DeformationBasis, RegionMap};
 use peri_engine::model::synthetic::flat_face;
 use peri_engine::peri::builder::{BuildRegion, build_ratio};
+use peri_engine::render::{Camera, Lighting, render};
 use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
 
 fn skin(w: u32, h: u32) -> Texture {
@@ -67,6 +68,13 @@ fn benches(c: &mut Criterion) {
     let mut composer = Composer::new();
     c.bench_function("compose 1024x1024, six active PERIs", |b| {
         b.iter(|| composer.compose(black_box(&base), &mut out, &peris, black_box(&frame), Blend::Exponent))
+    });
+    // The deformed synthetic face, 512 × 512, filling most of the frame.
+    let face_texture = skin(512, 512);
+    let camera = Camera::facing(glam::Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
+    basis.deform(&model.mesh.positions, &every, &mut moved);
+    c.bench_function("render 512x512", |b| {
+        b.iter(|| render(&model.mesh, black_box(&moved), &face_texture, &camera, &Lighting::default(), (512, 512)))
     });
     let neutral = skin(256, 256);
     let expressive =

@@ -65,6 +65,19 @@ pub(crate) fn fixed_tables() -> (&'static [u32; 256], &'static [u8]) {
     (&t.decode16, &t.encode)
 }
 
+/// The float decode table and the encode table, fetched once by loops over many pixels (each
+/// `decode`/`encode` call checks the lazily built tables).
+pub(crate) fn float_tables() -> (&'static [f32; 256], &'static [u8]) {
+    let t = tables();
+    (&t.decode, &t.encode)
+}
+
+/// Encodes with tables from [`float_tables`].
+#[inline]
+pub(crate) fn encode_with(encode: &[u8], l: f32) -> u8 {
+    encode[((l.clamp(0.0, 1.0) * (ENCODE_STEPS - 1) as f32 + 0.5) as usize).min(ENCODE_STEPS - 1)]
+}
+
 /// The largest index into the fixed-point encode table.
 pub(crate) const ENCODE_MAX: u64 = (ENCODE_STEPS - 1) as u64;
 

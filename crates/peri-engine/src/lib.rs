@@ -4,8 +4,8 @@
 //! (`shared/reference/peri-method.md`): building a ratio image from a neutral and an expressive
 //! image, and composing a texture from the PERIs a FAP frame makes visible, with the front/side blend
 //! by head yaw; and the face model's mesh and feature points. The FAP-driven deformation covers the
-//! translational FAPs; the rotations, the model loader's folder format and the renderer are still
-//! to come.
+//! translational FAPs; a CPU renderer draws the result. The model loader's folder format and the
+//! `facecast render` command are still to come.
 //!
 //! The engine does no network I/O and reads no files: callers hand it textures and frames.
 //!
@@ -13,6 +13,8 @@
 //! - [`deform`]: [`DeformationBasis`], the sparse per-FAP displacement basis (translational FAPs).
 //! - [`model`]: [`FaceModel`] (a mesh with MPEG-4 feature points, checked) and its FAPU; an OBJ
 //!   parser.
+//! - [`render`]: the CPU renderer (half-space rasteriser, z-buffer, perspective-correct bilinear
+//!   texturing, Lambert lighting), deterministic.
 //! - [`texture`]: [`Texture`] (8-bit sRGB) and [`Rect`].
 //! - [`color`]: sRGB ↔ linear light, exactly invertible on 8-bit values.
 //! - [`peri`]: [`Peri`], [`RatioImage`], the builder and the composer.
@@ -23,6 +25,7 @@ pub mod color;
 pub mod deform;
 pub mod model;
 pub mod peri;
+pub mod render;
 pub mod texture;
 
 pub use deform::DeformationBasis;

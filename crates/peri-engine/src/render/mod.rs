@@ -1,0 +1,225 @@
+//! A CPU renderer: the deformed mesh, textured and lit, into an RGB image.
+//!
+//! Half-space rasterisation with a top-left fill rule (shared edges are drawn once), a z-buffer,
+//! perspective-correct texture coordinates, bilinear texture sampling in linear light, and Lambert
+//! lighting from one directional light plus ambient, computed per corner (Gouraud) on normals
+//! recomputed from the deformed positions. Everything is plain `f32` arithmetic in a fixed order, so the same inputs give the same
+//! pixels on any machine (no fused multiply-adds, no threads, no time).
+//!
+//! Triangles with a corner behind the near plane are skipped rather than clipped: a face seen from
+//! in front never has one.
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+
+use crate::color::{encode_with, float_tables};
+use crate::model::Mesh;
+use crate::texture::Texture;
+
+/// Where the camera is and what it sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// The eye.
+    pub eye: Vec3,
+    /// The point looked at.
+    pub target: Vec3,
+    /// Which way is up.
+    pub up: Vec3,
+    /// Vertical field of view, radians.
+    pub fov_y: f32,
+    /// Near and far planes, model units.
+    pub near: f32,
+    /// Far plane.
+    pub far: f32,
+}
+
+impl Camera {
+    /// The matrix from model space to clip space (right-handed, depth −1..1 from near to far).
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        let f = (self.target - self.eye).normalize_or(Vec3::NEG_Z);
+        let s = f.cross(self.up).normalize_or(Vec3::X);
+        let u = s.cross(f);
+        let view = Mat4::from_cols(
+            Vec4::new(s.x, u.x, -f.x, 0.0),
+            Vec4::new(s.y, u.y, -f.y, 0.0),
+            Vec4::new(s.z, u.z, -f.z, 0.0),
+            Vec4::new(-s.dot(self.eye), -u.dot(self.eye), f.dot(self.eye), 1.0),
+        );
+        let t = 1.0 / (self.fov_y * 0.5).tan();
+        let (n, fa) = (self.near, self.far);
+        let proj = Mat4::from_cols(
+            Vec4::new(t / aspect, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, t, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, (fa + n) / (n - fa), -1.0),
+            Vec4::new(0.0, 0.0, 2.0 * fa * n / (n - fa), 0.0),
+        );
+        proj * view
+    }
+
+    /// A camera `distance` in front of `target` (on +z, the face's forward), looking back at it.
+    pub fn facing(target: Vec3, distance: f32, fov_y: f32) -> Self {
+        Camera {
+            eye: target + Vec3::Z * distance,
+            target,
+            up: Vec3::Y,
+            fov_y,
+            near: distance * 0.05,
+            far: distance * 20.0,
+        }
+    }
+}
+
+/// Light and background.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lighting {
+    /// Direction the light travels (it shines along this vector).
+    pub direction: Vec3,
+    /// Ambient share, 0..=1; the rest is diffuse.
+    pub ambient: f32,
+    /// Background colour (sRGB).
+    pub background: [u8; 3],
+}
+
+impl Default for Lighting {
+    fn default() -> Self {
+        Lighting { direction: Vec3::new(-0.3, -0.4, -1.0), ambient: 0.35, background: [40, 44, 52] }
+    }
+}
+
+/// Renders `mesh` with its positions replaced by `positions` (the deformed ones), textured with
+/// `texture`, into a `width × height` image.
+pub fn render(
+    mesh: &Mesh,
+    positions: &[Vec3],
+    texture: &Texture,
+    camera: &Camera,
+    lighting: &Lighting,
+    (width, height): (u32, u32),
+) -> Texture {
+    let mut image = Texture::filled(width, height, lighting.background);
+    if width == 0 || height == 0 {
+        return image;
+    }
+    let mut depth = vec![f32::INFINITY; width as usize * height as usize];
+    let aspect = width as f32 / height as f32;
+    let view_proj = camera.view_projection(aspect);
+    let normals = position_normals(mesh, positions);
+    let light = -lighting.direction.normalize_or_zero();
+    let (decode, encode) = float_tables();
+    // Lighting per corner (Gouraud), interpolated with the texture coordinates.
+    let corner = |v: u32| -> Option<(Vec4, Vec2, f32)> {
+        let vert = mesh.vertices.get(v as usize)?;
+        let p = *positions.get(vert.position as usize)?;
+        let clip = view_proj * p.extend(1.0);
+        let uv = vert.uv.unwrap_or(Vec2::ZERO);
+        let n = normals.get(vert.position as usize).copied().unwrap_or(Vec3::Z);
+        let shade = lighting.ambient + (1.0 - lighting.ambient) * n.dot(light).max(0.0);
+        Some((clip, uv, shade))
+    };
+    for tri in &mesh.triangles {
+        let (Some(a), Some(b), Some(c)) = (corner(tri[0]), corner(tri[1]), corner(tri[2])) else { continue };
+        if [a.0.w, b.0.w, c.0.w].iter().any(|&w| w <= camera.near * 0.999) {
+            continue;
+        }
+        // Screen space: x right, y down, pixel centres at +0.5.
+        let screen = |clip: Vec4| -> Vec3 {
+            let ndc = clip.truncate() / clip.w;
+            Vec3::new((ndc.x + 1.0) * 0.5 * width as f32, (1.0 - ndc.y) * 0.5 * height as f32, ndc.z)
+        };
+        let (sa, sb, sc) = (screen(a.0), screen(b.0), screen(c.0));
+        let area = edge(sa, sb, sc);
+        // Counter-clockwise in model space is clockwise on a y-down screen: negative area is the front.
+        if area >= 0.0 {
+            continue;
+        }
+        let inv_area = 1.0 / -area;
+        // Per-corner attributes divided by w, for perspective-correct interpolation.
+        let (iwa, iwb, iwc) = (1.0 / a.0.w, 1.0 / b.0.w, 1.0 / c.0.w);
+        let attr = |k: (Vec4, Vec2, f32), iw: f32| Vec4::new(k.1.x * iw, k.1.y * iw, k.2 * iw, iw);
+        let (pa, pb, pc) = (attr(a, iwa), attr(b, iwb), attr(c, iwc));
+        let min_x = sa.x.min(sb.x).min(sc.x).floor().max(0.0) as u32;
+        let max_x = (sa.x.max(sb.x).max(sc.x).ceil().min(width as f32) as u32).min(width);
+        let min_y = sa.y.min(sb.y).min(sc.y).floor().max(0.0) as u32;
+        let max_y = (sa.y.max(sb.y).max(sc.y).ceil().min(height as f32) as u32).min(height);
+        for y in min_y..max_y {
+            for x in min_x..max_x {
+                let p = Vec3::new(x as f32 + 0.5, y as f32 + 0.5, 0.0);
+                // Edge values against each side, oriented so that inside is ≥ 0 for a front face.
+                let (w0, w1, w2) = (edge(sc, sb, p), edge(sa, sc, p), edge(sb, sa, p));
+                if !(inside(w0, sc, sb) && inside(w1, sa, sc) && inside(w2, sb, sa)) {
+                    continue;
+                }
+                let (l0, l1, l2) = (w0 * inv_area, w1 * inv_area, w2 * inv_area);
+                let z = l0 * sa.z + l1 * sb.z + l2 * sc.z;
+                let k = y as usize * width as usize + x as usize;
+                if z >= depth[k] {
+                    continue;
+                }
+                depth[k] = z;
+                let q = pa * l0 + pb * l1 + pc * l2;
+                let (uv, shade) = (Vec2::new(q.x, q.y) / q.w, q.z / q.w);
+                let texel = sample(texture, decode, uv);
+                let e = |c: f32| encode_with(encode, c * shade);
+                image.set(x, y, [e(texel[0]), e(texel[1]), e(texel[2])]);
+            }
+        }
+    }
+    image
+}
+
+/// Twice the signed area of `(a, b, p)` in screen space.
+#[inline]
+fn edge(a: Vec3, b: Vec3, p: Vec3) -> f32 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+/// The top-left rule: a pixel exactly on an edge belongs to the triangle only if the edge is a top
+/// or a left edge, so that two triangles sharing it never both draw it.
+#[inline]
+fn inside(w: f32, from: Vec3, to: Vec3) -> bool {
+    if w != 0.0 {
+        return w > 0.0;
+    }
+    let (dx, dy) = (to.x - from.x, to.y - from.y);
+    (dy == 0.0 && dx < 0.0) || dy > 0.0
+}
+
+/// Bilinear sample in linear light; `uv` with `(0, 0)` at the bottom-left, clamped to the edge.
+fn sample(texture: &Texture, decode: &[f32; 256], uv: Vec2) -> [f32; 3] {
+    let (w, h) = (texture.width(), texture.height());
+    if w == 0 || h == 0 {
+        return [1.0; 3];
+    }
+    let x = (uv.x.clamp(0.0, 1.0) * w as f32 - 0.5).clamp(0.0, (w - 1) as f32);
+    let y = ((1.0 - uv.y.clamp(0.0, 1.0)) * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
+    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (tx, ty) = (x - x0 as f32, y - y0 as f32);
+    let px = |x: u32, y: u32| {
+        let p = texture.get(x, y);
+        [decode[usize::from(p[0])], decode[usize::from(p[1])], decode[usize::from(p[2])]]
+    };
+    let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
+    std::array::from_fn(|k| {
+        let top = a[k] + (b[k] - a[k]) * tx;
+        let bottom = c[k] + (d[k] - c[k]) * tx;
+        top + (bottom - top) * ty
+    })
+}
+
+/// Area-weighted normals per position, from the (deformed) triangles.
+pub fn position_normals(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
+    let mut normals = vec![Vec3::ZERO; positions.len()];
+    for tri in &mesh.triangles {
+        let idx = tri.map(|v| mesh.vertices.get(v as usize).map(|v| v.position as usize));
+        let [Some(i), Some(j), Some(k)] = idx else { continue };
+        let (Some(&a), Some(&b), Some(&c)) = (positions.get(i), positions.get(j), positions.get(k)) else { continue };
+        let n = (b - a).cross(c - a);
+        for p in [i, j, k] {
+            normals[p] += n;
+        }
+    }
+    normals.iter().map(|n| n.normalize_or(Vec3::Z)).collect()
+}
+
+#[cfg(test)]
+mod tests;
