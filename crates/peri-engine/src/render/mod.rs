@@ -140,26 +140,37 @@ pub fn render(
         let max_x = (sa.x.max(sb.x).max(sc.x).ceil().min(width as f32) as u32).min(width);
         let min_y = sa.y.min(sb.y).min(sc.y).floor().max(0.0) as u32;
         let max_y = (sa.y.max(sb.y).max(sc.y).ceil().min(height as f32) as u32).min(height);
+        // Edge functions are linear in x: step them along the row instead of evaluating them anew,
+        // and leave the row once past the (convex) triangle.
+        let edges = [(sc, sb), (sa, sc), (sb, sa)];
+        let step = edges.map(|(from, to)| -(to.y - from.y));
+        let top_left = edges.map(|(from, to)| top_left_edge(from, to));
+        let pixels_per_row = width as usize;
         for y in min_y..max_y {
+            let start = Vec3::new(min_x as f32 + 0.5, y as f32 + 0.5, 0.0);
+            let mut w = edges.map(|(from, to)| edge(from, to, start));
+            let mut entered = false;
             for x in min_x..max_x {
-                let p = Vec3::new(x as f32 + 0.5, y as f32 + 0.5, 0.0);
-                // Edge values against each side, oriented so that inside is ≥ 0 for a front face.
-                let (w0, w1, w2) = (edge(sc, sb, p), edge(sa, sc, p), edge(sb, sa, p));
-                if !(inside(w0, sc, sb) && inside(w1, sa, sc) && inside(w2, sb, sa)) {
-                    continue;
+                let covered = (0..3).all(|e| w[e] > 0.0 || (w[e] == 0.0 && top_left[e]));
+                if covered {
+                    entered = true;
+                    let (l0, l1, l2) = (w[0] * inv_area, w[1] * inv_area, w[2] * inv_area);
+                    let z = l0 * sa.z + l1 * sb.z + l2 * sc.z;
+                    let k = y as usize * pixels_per_row + x as usize;
+                    if z < depth[k] {
+                        depth[k] = z;
+                        let q = pa * l0 + pb * l1 + pc * l2;
+                        let (uv, shade) = (Vec2::new(q.x, q.y) / q.w, q.z / q.w);
+                        let texel = sample(texture, decode, uv);
+                        let e = |c: f32| encode_with(encode, c * shade);
+                        image.set(x, y, [e(texel[0]), e(texel[1]), e(texel[2])]);
+                    }
+                } else if entered {
+                    break;
                 }
-                let (l0, l1, l2) = (w0 * inv_area, w1 * inv_area, w2 * inv_area);
-                let z = l0 * sa.z + l1 * sb.z + l2 * sc.z;
-                let k = y as usize * width as usize + x as usize;
-                if z >= depth[k] {
-                    continue;
+                for e in 0..3 {
+                    w[e] += step[e];
                 }
-                depth[k] = z;
-                let q = pa * l0 + pb * l1 + pc * l2;
-                let (uv, shade) = (Vec2::new(q.x, q.y) / q.w, q.z / q.w);
-                let texel = sample(texture, decode, uv);
-                let e = |c: f32| encode_with(encode, c * shade);
-                image.set(x, y, [e(texel[0]), e(texel[1]), e(texel[2])]);
             }
         }
     }
@@ -175,10 +186,7 @@ fn edge(a: Vec3, b: Vec3, p: Vec3) -> f32 {
 /// The top-left rule: a pixel exactly on an edge belongs to the triangle only if the edge is a top
 /// or a left edge, so that two triangles sharing it never both draw it.
 #[inline]
-fn inside(w: f32, from: Vec3, to: Vec3) -> bool {
-    if w != 0.0 {
-        return w > 0.0;
-    }
+fn top_left_edge(from: Vec3, to: Vec3) -> bool {
     let (dx, dy) = (to.x - from.x, to.y - from.y);
     (dy == 0.0 && dx < 0.0) || dy > 0.0
 }
@@ -191,7 +199,8 @@ fn sample(texture: &Texture, decode: &[f32; 256], uv: Vec2) -> [f32; 3] {
     }
     let x = (uv.x.clamp(0.0, 1.0) * w as f32 - 0.5).clamp(0.0, (w - 1) as f32);
     let y = ((1.0 - uv.y.clamp(0.0, 1.0)) * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    // x and y are clamped to ≥ 0, so truncation is the floor (and avoids a libm call).
+    let (x0, y0) = (x as u32, y as u32);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (tx, ty) = (x - x0 as f32, y - y0 as f32);
     let px = |x: u32, y: u32| {
