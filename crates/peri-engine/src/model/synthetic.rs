@@ -59,8 +59,8 @@ pub const POINTS: &[(u8, u8, [f32; 3])] = &[
     (10, 4, [-7.5, 8.0, 0.0]),
 ];
 
-/// A `cells × cells` grid over x in −10..10, y in −6..14 (z = 0), the feature points as extra
-/// positions, and a rig: the jaw is everything below the lip line (y < 0.8), hinged behind and above
+/// A `cells × cells` grid over x in −10..10, y in −6..14 (z = 0) mapped onto the whole texture, the
+/// feature points as extra positions, and a rig: the jaw is everything below the lip line (y < 0.8), hinged behind and above
 /// the mouth; the head turns about a neck pivot below and behind it.
 pub fn flat_face(cells: u32) -> (FaceModel, Rig) {
     let cells = cells.max(1);
@@ -72,10 +72,17 @@ pub fn flat_face(cells: u32) -> (FaceModel, Rig) {
             obj += &format!("v {} {} 0\n", -10.0 + i as f32 * step, -6.0 + j as f32 * step);
         }
     }
+    // A planar texture mapping: the grid covers the whole texture.
+    for j in 0..n {
+        for i in 0..n {
+            obj += &format!("vt {} {}\n", i as f32 / cells as f32, j as f32 / cells as f32);
+        }
+    }
     for j in 0..cells {
         for i in 0..cells {
             let a = j * n + i + 1;
-            obj += &format!("f {} {} {}\nf {} {} {}\n", a, a + 1, a + n + 1, a, a + n + 1, a + n);
+            let (b, c, d) = (a + 1, a + n + 1, a + n);
+            obj += &format!("f {a}/{a} {b}/{b} {c}/{c}\nf {a}/{a} {c}/{c} {d}/{d}\n");
         }
     }
     for (_, _, p) in POINTS {

@@ -126,12 +126,19 @@ pub fn render(
             Vec3::new((ndc.x + 1.0) * 0.5 * width as f32, (1.0 - ndc.y) * 0.5 * height as f32, ndc.z)
         };
         let (sa, sb, sc) = (screen(a.0), screen(b.0), screen(c.0));
-        let area = edge(sa, sb, sc);
+        // Coverage in exact integer arithmetic on 1/256-pixel coordinates: two triangles sharing an
+        // edge compute the same edge values with opposite signs, so no pixel falls between them.
+        let fixed = |v: Vec3| -> Option<[i64; 2]> {
+            let (x, y) = (v.x * SUBPIXEL, v.y * SUBPIXEL);
+            (x.abs() < 1e12 && y.abs() < 1e12).then(|| [x.round() as i64, y.round() as i64])
+        };
+        let (Some(fa), Some(fb), Some(fc)) = (fixed(sa), fixed(sb), fixed(sc)) else { continue };
+        let area = edge_fixed(fa, fb, fc);
         // Counter-clockwise in model space is clockwise on a y-down screen: negative area is the front.
-        if area >= 0.0 {
+        if area >= 0 {
             continue;
         }
-        let inv_area = 1.0 / -area;
+        let inv_area = 1.0 / -(area as f64);
         // Per-corner attributes divided by w, for perspective-correct interpolation.
         let (iwa, iwb, iwc) = (1.0 / a.0.w, 1.0 / b.0.w, 1.0 / c.0.w);
         let attr = |k: (Vec4, Vec2, f32), iw: f32| Vec4::new(k.1.x * iw, k.1.y * iw, k.2 * iw, iw);
@@ -140,26 +147,26 @@ pub fn render(
         let max_x = (sa.x.max(sb.x).max(sc.x).ceil().min(width as f32) as u32).min(width);
         let min_y = sa.y.min(sb.y).min(sc.y).floor().max(0.0) as u32;
         let max_y = (sa.y.max(sb.y).max(sc.y).ceil().min(height as f32) as u32).min(height);
-        // Edge functions are linear in x: step them along the row instead of evaluating them anew,
-        // and leave the row once past the (convex) triangle.
-        let edges = [(sc, sb), (sa, sc), (sb, sa)];
-        let step = edges.map(|(from, to)| -(to.y - from.y));
+        // Edges oriented so that inside is positive; stepped exactly along each row.
+        let edges = [(fc, fb), (fa, fc), (fb, fa)];
+        let step = edges.map(|(from, to)| -(to[1] - from[1]) * SUBPIXEL as i64);
         let top_left = edges.map(|(from, to)| top_left_edge(from, to));
         let pixels_per_row = width as usize;
+        let half = SUBPIXEL as i64 / 2;
         for y in min_y..max_y {
-            let start = Vec3::new(min_x as f32 + 0.5, y as f32 + 0.5, 0.0);
-            let mut w = edges.map(|(from, to)| edge(from, to, start));
+            let start = [i64::from(min_x) * SUBPIXEL as i64 + half, i64::from(y) * SUBPIXEL as i64 + half];
+            let mut w = edges.map(|(from, to)| edge_fixed(from, to, start));
             let mut entered = false;
             for x in min_x..max_x {
-                let covered = (0..3).all(|e| w[e] > 0.0 || (w[e] == 0.0 && top_left[e]));
+                let covered = (0..3).all(|e| w[e] > 0 || (w[e] == 0 && top_left[e]));
                 if covered {
                     entered = true;
-                    let (l0, l1, l2) = (w[0] * inv_area, w[1] * inv_area, w[2] * inv_area);
-                    let z = l0 * sa.z + l1 * sb.z + l2 * sc.z;
+                    let l = w.map(|v| (v as f64 * inv_area) as f32);
+                    let z = l[0] * sa.z + l[1] * sb.z + l[2] * sc.z;
                     let k = y as usize * pixels_per_row + x as usize;
                     if z < depth[k] {
                         depth[k] = z;
-                        let q = pa * l0 + pb * l1 + pc * l2;
+                        let q = pa * l[0] + pb * l[1] + pc * l[2];
                         let (uv, shade) = (Vec2::new(q.x, q.y) / q.w, q.z / q.w);
                         let texel = sample(texture, decode, uv);
                         let e = |c: f32| encode_with(encode, c * shade);
@@ -177,18 +184,21 @@ pub fn render(
     image
 }
 
-/// Twice the signed area of `(a, b, p)` in screen space.
+/// Sub-pixel resolution of the coverage test.
+const SUBPIXEL: f32 = 256.0;
+
+/// Twice the signed area of `(a, b, p)`, exactly, in 1/256-pixel units.
 #[inline]
-fn edge(a: Vec3, b: Vec3, p: Vec3) -> f32 {
-    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+fn edge_fixed(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
+    (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
 }
 
 /// The top-left rule: a pixel exactly on an edge belongs to the triangle only if the edge is a top
 /// or a left edge, so that two triangles sharing it never both draw it.
 #[inline]
-fn top_left_edge(from: Vec3, to: Vec3) -> bool {
-    let (dx, dy) = (to.x - from.x, to.y - from.y);
-    (dy == 0.0 && dx < 0.0) || dy > 0.0
+fn top_left_edge(from: [i64; 2], to: [i64; 2]) -> bool {
+    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+    (dy == 0 && dx < 0) || dy > 0
 }
 
 /// Bilinear sample in linear light; `uv` with `(0, 0)` at the bottom-left, clamped to the edge.

@@ -100,3 +100,24 @@ fn the_same_scene_renders_the_same_pixels() {
     assert_eq!(a, b);
     assert!(a.pixels().iter().any(|&p| p != Lighting::default().background));
 }
+
+#[test]
+fn a_mesh_of_many_small_triangles_leaves_no_cracks() {
+    let (model, rig) = crate::model::synthetic::flat_face(60);
+    let basis = crate::deform::DeformationBasis::new(&model, &Default::default(), &rig).unwrap();
+    let mut frame = fap_codec::FapFrame::default();
+    frame.set(3, 300);
+    frame.set(49, 20_000);
+    let mut moved = Vec::new();
+    basis.deform(&model.mesh.positions, &frame, &mut moved);
+    let tex = Texture::filled(4, 4, [200, 200, 200]);
+    let cam = Camera::facing(Vec3::new(0.0, 4.0, 0.0), 26.0, 0.9);
+    let light = Lighting { ambient: 1.0, ..Lighting::default() };
+    let img = render(&model.mesh, &moved, &tex, &cam, &light, (256, 256));
+    // Well inside the face, every pixel is drawn.
+    for y in 60..190 {
+        for x in 60..190 {
+            assert_ne!(img.get(x, y), light.background, "crack at ({x}, {y})");
+        }
+    }
+}
