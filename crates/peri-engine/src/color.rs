@@ -54,8 +54,7 @@ pub fn decode(v: u8) -> f32 {
 /// Linear light (clamped to 0..=1) to the nearest 8-bit sRGB value (table lookup).
 #[inline]
 pub fn encode(l: f32) -> u8 {
-    let i = (l.clamp(0.0, 1.0) * (ENCODE_STEPS - 1) as f32 + 0.5) as usize;
-    tables().encode[i.min(ENCODE_STEPS - 1)]
+    encode_with(&tables().encode, l)
 }
 
 /// Fixed-point decode (linear light × 65535) and the encode table indexed on that scale, for loops

@@ -442,19 +442,7 @@ impl Models {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-        fn below(&mut self, n: u32) -> u32 {
-            (self.next() % u64::from(n)) as u32
-        }
-    }
+    use crate::fba::tests::Rng;
 
     /// Encodes `symbols` in one segment per chunk, alternating uniform and adaptive coding, with a
     /// plain marker bit between segments; decodes and compares.

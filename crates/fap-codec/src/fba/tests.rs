@@ -4,18 +4,23 @@ use super::*;
 use crate::model::frame::FapMask;
 use crate::model::high_level::{Expression, Viseme};
 
-struct Rng(u64);
+/// The xorshift generator every FBA test draws from (the coder's tests too).
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
-    fn next(&mut self) -> u64 {
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
         self.0
     }
 
-    fn range(&mut self, lo: i64, hi: i64) -> i64 {
+    pub(crate) fn range(&mut self, lo: i64, hi: i64) -> i64 {
         lo + (self.next() % (hi - lo + 1) as u64) as i64
+    }
+
+    pub(crate) fn below(&mut self, n: u32) -> u32 {
+        (self.next() % u64::from(n)) as u32
     }
 }
 

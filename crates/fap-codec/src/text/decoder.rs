@@ -9,7 +9,6 @@ use super::error::{TextError, TextErrorKind, quote};
 use super::{Dialect, FapFile, FapHeader, LineEnding};
 use crate::model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
 use crate::model::high_level::{Expression, MAX_EXPRESSION, MAX_INTENSITY, MAX_VISEME, Viseme};
-use crate::model::table::FAP_COUNT;
 
 /// Limits and choices for the text parser.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -442,7 +441,6 @@ impl TextDecoder {
                 quote(extra.text),
             ));
         }
-        debug_assert!(frame.values.len() == FAP_COUNT);
         self.last_number = Some(number);
         self.frames_seen += 1;
         self.ready.push_back(frame);

@@ -226,11 +226,7 @@ impl<'a> RangeDecoder<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(seed: &mut u64) -> u32 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (*seed >> 33) as u32
-    }
+    use crate::wire::tests::lcg;
 
     #[test]
     fn round_trips_skewed_and_direct_bits() {

@@ -47,7 +47,8 @@ fn the_encoder_writes_the_documented_example() {
     assert!(e.encode_into(&b, &mut packet).is_err() && packet.is_empty());
 }
 
-fn lcg(seed: &mut u64) -> u32 {
+/// The generator the stream-format tests draw from (the range coder's too).
+pub(crate) fn lcg(seed: &mut u64) -> u32 {
     *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     (*seed >> 33) as u32
 }
