@@ -23,12 +23,14 @@
 
 pub mod color;
 pub mod deform;
+pub mod face;
 pub mod model;
 pub mod peri;
 pub mod render;
 pub mod texture;
 
 pub use deform::DeformationBasis;
+pub use face::{Face, FaceError};
 pub use model::{FaceModel, Mesh, ModelError};
 pub use peri::compose::{Blend, Composer};
 pub use peri::{DrivingFap, Peri, PeriError, RatioImage};

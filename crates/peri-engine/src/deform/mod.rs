@@ -65,6 +65,10 @@ pub struct Rig {
     pub head: Option<(Vec3, Option<Vec<u32>>)>,
     /// The eyeballs, left then right: each centre and the positions of that eyeball.
     pub eyes: [Option<(Vec3, Vec<u32>)>; 2],
+    /// The pupils, left then right: the positions of each pupil, scaled about the eye's pupil centre (feature point 3.5 / 3.6).
+    pub pupils: [Vec<u32>; 2],
+    /// The tongue's positions, which tongue_roll (FAP47) curls up about the tongue's midline.
+    pub tongue: Vec<u32>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

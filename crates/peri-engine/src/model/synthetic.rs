@@ -103,6 +103,7 @@ pub fn flat_face(cells: u32) -> (FaceModel, Rig) {
         jaw: Some((Vec3::new(0.0, 3.0, -6.0), jaw)),
         head: Some((Vec3::new(0.0, -8.0, -5.0), None)),
         eyes: [None, None],
+        ..Rig::default()
     };
     (model, rig)
 }
