@@ -1,6 +1,10 @@
 //! The command line: clap definitions and dispatch.
 
+mod face_arg;
 pub mod fap;
+pub mod model;
+pub mod peri;
+pub mod render;
 
 use std::process::ExitCode;
 
@@ -19,11 +23,22 @@ enum Command {
     /// Read, convert and compare FAP files (.fap text, .fba MPEG-4 bitstream, .fcs stream file).
     #[command(subcommand)]
     Fap(fap::FapCommand),
+    /// Draw a FAP file on a face: a PNG, an animated GIF or WebP, or a folder of PNGs.
+    Render(render::RenderArgs),
+    /// Look at a face model (the embedded default, or a face folder with --model).
+    #[command(subcommand)]
+    Model(model::ModelCommand),
+    /// Build partial expression ratio images (PERIs) into a face folder.
+    #[command(subcommand)]
+    Peri(peri::PeriCommand),
 }
 
 /// Runs the parsed command; `Err` is a one-line message for stderr (exit code 2).
 pub fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
         Command::Fap(cmd) => fap::run(cmd),
+        Command::Render(args) => render::run(args),
+        Command::Model(cmd) => model::run(cmd),
+        Command::Peri(cmd) => peri::run(cmd),
     }
 }

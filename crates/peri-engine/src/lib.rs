@@ -26,6 +26,7 @@ pub mod deform;
 pub mod face;
 pub mod model;
 pub mod peri;
+pub mod play;
 pub mod render;
 pub mod texture;
 
@@ -34,4 +35,5 @@ pub use face::{Face, FaceError};
 pub use model::{FaceModel, Mesh, ModelError};
 pub use peri::compose::{Blend, Composer};
 pub use peri::{DrivingFap, Peri, PeriError, RatioImage};
+pub use play::{DrawOptions, Player};
 pub use texture::{Rect, Texture};

@@ -3,7 +3,7 @@
 mod convert;
 mod diff;
 mod inspect;
-mod load;
+pub(crate) mod load;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -2,7 +2,6 @@
 //! what came before, so that every error names the file and the place in it.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Cursor;
 
 use fap_codec::{FAP_COUNT, FapMask, FeaturePoint};
 use glam::Vec3;
@@ -205,20 +204,7 @@ fn rig(manifest: &Manifest, positions: usize) -> Result<Rig, (String, String)> {
 fn decode_texture(files: &dyn FaceFiles, path: &str) -> Result<Texture, FaceError> {
     let file = files.display(path);
     let bytes = files.read(path, MAX_IMAGE_BYTES)?;
-    let image_err = |message: String| FaceError::Image { file: file.clone(), message };
-    let mut reader =
-        image::ImageReader::new(Cursor::new(&bytes)).with_guessed_format().map_err(|e| image_err(e.to_string()))?;
-    if !matches!(reader.format(), Some(image::ImageFormat::Png | image::ImageFormat::Jpeg)) {
-        return Err(image_err("expected a PNG or JPEG texture".into()));
-    }
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_IMAGE_SIDE);
-    limits.max_image_height = Some(MAX_IMAGE_SIDE);
-    reader.limits(limits);
-    let decoded = reader.decode().map_err(|e| image_err(e.to_string()))?.into_rgb8();
-    let (w, h) = decoded.dimensions();
-    let pixels = decoded.pixels().map(|p| p.0).collect();
-    Texture::from_pixels(w, h, pixels).ok_or_else(|| image_err("the decoded size does not match its pixels".into()))
+    super::decode_image(&bytes).map_err(|message| FaceError::Image { file, message })
 }
 
 fn load_peri(

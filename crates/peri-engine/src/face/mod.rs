@@ -206,3 +206,21 @@ pub fn texture_png(texture: &Texture) -> Vec<u8> {
     .expect("encoding into memory cannot fail for a well-sized buffer");
     out
 }
+
+/// Decodes a PNG or JPEG into an 8-bit sRGB texture, refusing images wider or taller than
+/// [`MAX_IMAGE_SIDE`].
+pub fn decode_image(bytes: &[u8]) -> Result<Texture, String> {
+    let mut reader =
+        image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
+    if !matches!(reader.format(), Some(image::ImageFormat::Png | image::ImageFormat::Jpeg)) {
+        return Err("expected a PNG or JPEG image".into());
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    reader.limits(limits);
+    let decoded = reader.decode().map_err(|e| e.to_string())?.into_rgb8();
+    let (w, h) = decoded.dimensions();
+    let pixels = decoded.pixels().map(|p| p.0).collect();
+    Texture::from_pixels(w, h, pixels).ok_or_else(|| "the decoded size does not match its pixels".into())
+}

@@ -244,7 +244,7 @@ fn mesh_errors_name_the_obj_and_its_line() {
     let mut f = fixture();
     f.texture = b"GIF89a not really".to_vec();
     let e = load(&f).unwrap_err().to_string();
-    assert!(e.starts_with("test/texture.png: expected a PNG or JPEG texture"), "{e}");
+    assert!(e.starts_with("test/texture.png: expected a PNG or JPEG image"), "{e}");
 }
 
 #[test]
@@ -261,3 +261,4 @@ fn a_folder_on_disk_loads_and_refuses_oversized_files() {
     assert!(matches!(files.read("mesh.obj", 10), Err(FaceError::TooLarge { limit: 10, .. })));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
