@@ -1,0 +1,329 @@
+//! End-to-end tests of `facecast render`, `model inspect` and `peri build`, on the embedded face
+//! and on a copy of its folder; and the golden images.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use image::AnimationDecoder;
+
+fn facecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facecast")).args(args).output().expect("facecast runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn fixture() -> String {
+    root().join("tests/fixtures/golden.fap").to_str().unwrap().to_string()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("facecast-render-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = facecast(args);
+    assert!(o.status.success(), "facecast {}: {}", args.join(" "), stderr(&o));
+    o
+}
+
+fn fails(args: &[&str], expected: &str) {
+    let o = facecast(args);
+    assert_eq!(o.status.code(), Some(2), "facecast {} should fail: {}", args.join(" "), stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains(expected), "facecast {}: expected «{expected}» in «{e}»", args.join(" "));
+    // One line (clap adds a hint line to argument errors).
+    let lines = e.lines().filter(|l| !l.trim().is_empty() && !l.starts_with("For more information")).count();
+    assert_eq!(lines, 1, "one line: {e}");
+}
+
+fn rgb(path: &Path) -> image::RgbImage {
+    image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).into_rgb8()
+}
+
+#[test]
+fn a_png_a_folder_a_gif_and_a_webp() {
+    let dir = temp_dir("outputs");
+    let png = dir.join("one.png");
+    ok(&["render", &fixture(), "--out", png.to_str().unwrap(), "--frame", "2", "--size", "96"]);
+    assert_eq!(rgb(&png).dimensions(), (96, 96));
+
+    let compare = dir.join("compare.png");
+    ok(&["render", &fixture(), "--out", compare.to_str().unwrap(), "--frame", "1", "--size", "64", "--compare"]);
+    let c = rgb(&compare);
+    assert_eq!(c.dimensions(), (128, 64));
+    // The smile's PERIs change the right half, never the geometry: the halves differ, only a little.
+    let (mut differ, mut total) = (0, 0);
+    for y in 0..64 {
+        for x in 0..64 {
+            total += 1;
+            if c.get_pixel(x, y) != c.get_pixel(x + 64, y) {
+                differ += 1;
+            }
+        }
+    }
+    assert!(differ > 0 && differ < total / 2, "{differ} of {total} pixels differ between the views");
+
+    let folder = dir.join("frames");
+    ok(&["render", &fixture(), "--out", folder.to_str().unwrap(), "--size", "32"]);
+    let mut names: Vec<String> =
+        std::fs::read_dir(&folder).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, ["frame_00000.png", "frame_00001.png", "frame_00002.png", "frame_00003.png", "frame_00004.png"]);
+
+    let gif = dir.join("a.gif");
+    ok(&["render", &fixture(), "--out", gif.to_str().unwrap(), "--size", "48"]);
+    let file = std::io::BufReader::new(std::fs::File::open(&gif).unwrap());
+    let frames = image::codecs::gif::GifDecoder::new(file).unwrap().into_frames().collect_frames().unwrap();
+    assert_eq!(frames.len(), 5);
+    assert!(frames.iter().all(|f| f.delay().numer_denom_ms() == (40, 1)), "25 fps is 40 ms a frame");
+
+    let webp = dir.join("a.webp");
+    ok(&["render", &fixture(), "--out", webp.to_str().unwrap(), "--size", "48", "--no-peri"]);
+    let decoder =
+        image::codecs::webp::WebPDecoder::new(std::io::BufReader::new(std::fs::File::open(&webp).unwrap())).unwrap();
+    let frames = decoder.into_frames().collect_frames().unwrap();
+    assert_eq!(frames.len(), 5);
+    // Lossless: each frame is the folder's PNG of the same frame, drawn without PERIs.
+    let no_peri = dir.join("no-peri");
+    ok(&["render", &fixture(), "--out", no_peri.to_str().unwrap(), "--size", "48", "--no-peri"]);
+    for (i, f) in frames.iter().enumerate() {
+        let png = rgb(&no_peri.join(format!("frame_{i:05}.png")));
+        let webp_rgb = image::DynamicImage::ImageRgba8(f.buffer().clone()).into_rgb8();
+        assert!(png == webp_rgb, "frame {i} differs between the WebP and the PNG");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn render_refuses_bad_requests_in_one_line() {
+    let dir = temp_dir("errors");
+    let out = dir.join("x.png");
+    let out = out.to_str().unwrap();
+    fails(&["render", &fixture(), "--out", dir.join("x.bmp").to_str().unwrap()], "expected an output ending in .png");
+    fails(&["render", &fixture(), "--out", out, "--frame", "5"], "--frame 5: expected an index below 5");
+    fails(&["render", &fixture(), "--out", out, "--model", "/no/such/face"], "expected a face folder");
+    let bad = dir.join("bad.fap");
+    std::fs::write(&bad, "2.1 x 25 1\n0 0 1\n").unwrap();
+    fails(&["render", bad.to_str().unwrap(), "--out", out], "bad.fap:2:");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn model_inspect_json_has_the_documented_keys() {
+    let o = ok(&["model", "inspect", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["vertices", "triangles", "feature_points", "fapu", "peris"] {
+        assert!(!v[key].is_null(), "{key} missing");
+    }
+    assert!(v["vertices"].as_u64().unwrap() > 0 && v["triangles"].as_u64().unwrap() > 0);
+    let peris = v["peris"].as_array().unwrap();
+    assert!(!peris.is_empty());
+    for p in peris {
+        for key in ["name", "driving_faps", "fmax", "rect", "has_side_view", "source"] {
+            assert!(!p[key].is_null(), "PERI {}: {key} missing", p["name"]);
+        }
+        assert!(["photo", "synthetic"].contains(&p["source"].as_str().unwrap()));
+    }
+    // FAPU come from the feature points: ES0 = 3.5.x − 3.6.x.
+    let fp = &v["feature_points"];
+    let es0 = fp["3.5"]["at"][0].as_f64().unwrap() - fp["3.6"]["at"][0].as_f64().unwrap();
+    assert!((v["fapu"]["es0"].as_f64().unwrap() - es0).abs() < 1e-4, "{es0} vs {}", v["fapu"]["es0"]);
+    let text = ok(&["model", "inspect"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("FAPU"));
+}
+
+/// A copy of the default face folder to write into.
+fn face_copy(name: &str) -> PathBuf {
+    let src = root().join("assets/faces/synthetic");
+    let dst = temp_dir(name);
+    fn copy(src: &Path, dst: &Path) {
+        for e in std::fs::read_dir(src).unwrap() {
+            let e = e.unwrap();
+            let to = dst.join(e.file_name());
+            if e.path().is_dir() {
+                std::fs::create_dir_all(&to).unwrap();
+                copy(&e.path(), &to);
+            } else {
+                std::fs::copy(e.path(), &to).unwrap();
+            }
+        }
+    }
+    copy(&src, &dst);
+    dst
+}
+
+#[test]
+fn peri_build_adds_a_peri_that_render_uses() {
+    let face = face_copy("build");
+    let texture = face.join("texture.png");
+    let neutral = rgb(&texture);
+    let (w, h) = neutral.dimensions();
+    // The expressive image: darker stripes across a band of the texture.
+    let mut expressive = neutral.clone();
+    let (x0, y0, bw, bh) = (w / 4, h / 8, w / 2, h / 8);
+    for y in y0..y0 + bh {
+        for x in x0..x0 + bw {
+            if (y - y0) % 6 < 2 {
+                let p = expressive.get_pixel_mut(x, y);
+                p.0 = p.0.map(|c| (f32::from(c) * 0.6) as u8);
+            }
+        }
+    }
+    let ex = face.join("expressive.png");
+    expressive.save(&ex).unwrap();
+    let model = face.to_str().unwrap();
+    let rect = format!("{},{},{},{}", x0 - 4, y0 - 4, bw + 8, bh + 8);
+    let args = [
+        "peri",
+        "build",
+        "--model",
+        model,
+        "--name",
+        "stripes",
+        "--neutral",
+        texture.to_str().unwrap(),
+        "--expressive",
+        ex.to_str().unwrap(),
+        "--rect",
+        &rect,
+        "--driving",
+        "-31,-32",
+        "--fmax",
+        "200",
+        "--anchors",
+        "4.1,4.2,3.5",
+        "--source",
+        "synthetic",
+    ];
+    let o = ok(&args);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("built stripes"));
+    // Twice: refused without --replace.
+    fails(&args, "a PERI named 'stripes' exists already");
+    let o = ok(&["model", "inspect", "--json", "--model", model]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let p = v["peris"].as_array().unwrap().iter().find(|p| p["name"] == "stripes").expect("the new PERI is listed");
+    assert_eq!(p["driving_faps"][0]["sign"].as_f64(), Some(-1.0));
+    assert_eq!(p["source"], "synthetic");
+    // The ring of the built ratio image is copied: ratio 1 there.
+    let ratio = image::open(face.join("peris/stripes.png")).unwrap().into_luma16();
+    assert_eq!(ratio.get_pixel(0, 0).0[0], 32768);
+    assert!(ratio.pixels().any(|p| p.0[0] < 32768 - 200), "the stripes darken");
+
+    // A frame that lowers the inner brows shows the stripes; one that raises them does not.
+    let fap = face.join("frown.fap");
+    let mask = |set: &[usize]| (1..=68).map(|n| if set.contains(&n) { "1" } else { "0" }).collect::<Vec<_>>().join(" ");
+    std::fs::write(&fap, format!("2.1 frown 25 2\n{}\n0 -200 -200\n{}\n1 200 200\n", mask(&[31, 32]), mask(&[31, 32])))
+        .unwrap();
+    let out = face.join("frown");
+    ok(&[
+        "render",
+        fap.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--model",
+        model,
+        "--size",
+        "64",
+        "--compare",
+    ]);
+    let halves_differ =
+        |img: &image::RgbImage| (0..64).any(|y| (0..64).any(|x| img.get_pixel(x, y) != img.get_pixel(x + 64, y)));
+    assert!(halves_differ(&rgb(&out.join("frame_00000.png"))), "lowered brows show the new PERI");
+    std::fs::remove_dir_all(&face).unwrap();
+}
+
+#[test]
+fn peri_build_refuses_bad_input_in_one_line() {
+    let face = face_copy("build-errors");
+    let model = face.to_str().unwrap();
+    let texture = face.join("texture.png");
+    let t = texture.to_str().unwrap();
+    let small = face.join("small.png");
+    image::RgbImage::new(8, 8).save(&small).unwrap();
+    let base = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["peri", "build", "--model", model, "--name", "x", "--neutral", t, "--expressive", t]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |extra: &[&str], expected: &str| {
+        let args = base(extra);
+        fails(&args.iter().map(String::as_str).collect::<Vec<_>>(), expected);
+    };
+    run(&["--rect", "0,0,10", "--driving", "31", "--fmax", "100"], "expected X,Y,WIDTH,HEIGHT");
+    run(&["--rect", "0,0,10,10", "--driving", "2", "--fmax", "100"], "expected FAP numbers in 3..=68");
+    run(&["--rect", "0,0,10000,10", "--driving", "31", "--fmax", "100"], "does not fit the");
+    run(&["--rect", "0,0,10,10", "--driving", "31", "--fmax", "0"], "--fmax: expected a positive number");
+    let args: Vec<String> = ["peri", "build", "--model", model, "--name", "x", "--neutral", small.to_str().unwrap()]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(
+            ["--expressive", t, "--rect", "0,0,4,4", "--driving", "31", "--fmax", "100"].iter().map(|s| s.to_string()),
+        )
+        .collect();
+    fails(&args.iter().map(String::as_str).collect::<Vec<_>>(), "expected the face texture's size");
+    std::fs::remove_dir_all(&face).unwrap();
+}
+
+/// How two images differ: the share of pixels with a channel off by more than 2, and the mean
+/// absolute channel difference.
+fn difference(a: &image::RgbImage, b: &image::RgbImage) -> (f64, f64) {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (mut off, mut sum) = (0usize, 0u64);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let d: Vec<u64> = (0..3).map(|k| u64::from(p.0[k].abs_diff(q.0[k]))).collect();
+        sum += d.iter().sum::<u64>();
+        if d.iter().any(|&v| v > 2) {
+            off += 1;
+        }
+    }
+    let n = a.pixels().len();
+    (off as f64 / n as f64, sum as f64 / (3 * n) as f64)
+}
+
+/// Golden images: each frame of `tests/fixtures/golden.fap` on the embedded face at 160 × 160,
+/// with PERIs, against `tests/golden/frame_N.png`. Tolerance: at most 0.5 % of pixels may have a
+/// channel off by more than 2 levels, and the mean channel difference at most 0.25 levels — room
+/// for a last-bit difference in a platform's `sin`/`cos` to flip a pixel on a triangle's edge,
+/// none for a real change. `FACECAST_BLESS=1 cargo test --test render golden` rewrites them.
+#[test]
+fn golden_images_match() {
+    let golden = root().join("tests/golden");
+    let dir = temp_dir("golden");
+    ok(&["render", &fixture(), "--out", dir.to_str().unwrap(), "--size", "160"]);
+    let bless = std::env::var_os("FACECAST_BLESS").is_some();
+    let mut failures = Vec::new();
+    for i in 0..5 {
+        let name = format!("frame_{i:05}.png");
+        let got = dir.join(&name);
+        let want = golden.join(&name);
+        if bless {
+            std::fs::create_dir_all(&golden).unwrap();
+            std::fs::copy(&got, &want).unwrap();
+            continue;
+        }
+        let (off, mean) = difference(&rgb(&got), &rgb(&want));
+        if off > 0.005 || mean > 0.25 {
+            failures
+                .push(format!("{name}: {:.2} % of pixels off by more than 2, mean difference {mean:.3}", off * 100.0));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{}\n(look at {} against tests/golden; FACECAST_BLESS=1 rewrites the goldens)",
+        failures.join("\n"),
+        dir.display()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
