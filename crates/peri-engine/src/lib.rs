@@ -24,6 +24,8 @@
 pub mod color;
 pub mod deform;
 pub mod face;
+#[doc(hidden)]
+pub mod fuzz_checks;
 pub mod model;
 pub mod peri;
 pub mod play;

@@ -261,4 +261,3 @@ fn a_folder_on_disk_loads_and_refuses_oversized_files() {
     assert!(matches!(files.read("mesh.obj", 10), Err(FaceError::TooLarge { limit: 10, .. })));
     std::fs::remove_dir_all(&dir).unwrap();
 }
-

@@ -1,0 +1,58 @@
+//! Replays the committed fuzz corpus of the engine's decoders (`fuzz/corpus/<target>/`) and any
+//! crashes found (`fuzz/regressions/<target>/`) through the checks the fuzz targets run.
+
+use std::path::PathBuf;
+
+use peri_engine::fuzz_checks;
+
+fn replay(target: &str, check: fn(&[u8])) {
+    let fuzz = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz"));
+    let corpus = fuzz.join("corpus").join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
+        .unwrap_or_else(|e| panic!("{}: {e}", corpus.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(!files.is_empty(), "{} holds no corpus", corpus.display());
+    if let Ok(found) = std::fs::read_dir(fuzz.join("regressions").join(target)) {
+        files.extend(found.map(|e| e.unwrap().path()));
+    }
+    files.sort();
+    for f in files {
+        let data = std::fs::read(&f).unwrap();
+        let result = std::panic::catch_unwind(|| check(&data));
+        assert!(result.is_ok(), "corpus case {} broke a property", f.display());
+    }
+}
+
+#[test]
+fn obj_parse_corpus() {
+    replay("obj_parse", fuzz_checks::obj_parse);
+}
+
+#[test]
+fn ratio_png_round_trip_corpus() {
+    replay("ratio_png_round_trip", fuzz_checks::ratio_png_round_trip);
+}
+
+#[test]
+fn face_manifest_corpus() {
+    replay("face_manifest", fuzz_checks::face_manifest);
+}
+
+/// The valid seed really loads, so the target reaches past the manifest's checks.
+#[test]
+fn the_manifest_seed_loads() {
+    let seed =
+        std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/corpus/face_manifest/seed-valid.json")).unwrap();
+    let texture = peri_engine::face::texture_png(&peri_engine::Texture::filled(16, 16, [180, 140, 120]));
+    let ratio = peri_engine::face::ratio_png::encode(&peri_engine::RatioImage::from_ratios(4, 4, &[0.7; 16]).unwrap());
+    let files: [(&str, &[u8]); 4] = [
+        ("face.json", &seed),
+        ("mesh.obj", fuzz_checks::MANIFEST_MESH.as_bytes()),
+        ("texture.png", &texture),
+        ("p.png", &ratio),
+    ];
+    let face = peri_engine::Face::load(&peri_engine::face::MemoryFiles { label: "seed", files: &files }).unwrap();
+    assert_eq!(face.peris.len(), 2);
+    assert!(face.peris[1].placed);
+}
