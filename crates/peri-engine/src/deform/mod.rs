@@ -16,22 +16,42 @@
 //!
 //! The eyeballs (FAP23–26, AU) turn about their centres the same way, before the head carries them.
 //!
-//! FAP1 and FAP2 become low-level values first ([`high_level`]: facecast's viseme and expression
-//! profiles), with the frame's FAP3–68 on top.
+//! **Tongue roll** (FAP47, AU, "concave upward"): the tongue folds along its midline, the line from
+//! its body (6.2) to its tip (6.1) where the blend and the jaw have taken them. The tongue's
+//! positions on one side of that line turn about it by `+value × 1e-5` rad and those on the other
+//! side by `−value × 1e-5` rad, so that both sides lift by the angle and the tongue makes a U
+//! (a V, on a tongue of two flat halves); positions on the midline stay. Sides are taken from the
+//! rest positions: the "left" side lies toward `n = ŷ × a` from the midline, `a` the rest direction
+//! from 6.2 to 6.1 (for a tongue pointing forward, `n` is +x, the face's own left). A left position
+//! turns by `+θ` about `a`, which carries `n` toward `a × n`, up.
 //!
-//! **Not here yet**: `tongue_roll` (FAP47) and pupil dilation (FAP29–30). [`translational`] says
-//! which FAPs the basis blends.
+//! **Pupil dilation** (FAP29 left, FAP30 right, IRISD, "growing"): the pupil's positions move
+//! radially from the pupil centre (3.5 / 3.6), in the x–y plane (the plane the neutral eye looks
+//! out of, along +z; depth is kept). The pupil's radius `r₀` is the largest x–y distance of its
+//! positions from the centre at rest; a value `v` makes it `r = clamp(r₀ + v · IRISD / 2, 0, r_max)`,
+//! so that `v` units widen the pupil's diameter by `v · IRISD`, and `r_max = max(IRISD0 / 2, r₀)`
+//! keeps the pupil inside the iris (IRISD0 is the iris diameter; a neutral pupil is a third of
+//! it). Each position moves by `(r / r₀ − 1) · o`, `o` its rest x–y offset from the centre: a
+//! scaling about the centre that also holds where the blend has carried the pupil.
+//!
+//! The order of operations is: FAP1 and FAP2 become low-level values first ([`high_level`]:
+//! facecast's viseme and expression profiles), with the frame's FAP3–68 on top; then the
+//! translational blend; the jaw; the tongue roll; the pupils; the eyeballs (which carry the pupils,
+//! where the rig lists the pupils' positions with the eyes); the head last. Every FAP3–68 deforms:
+//! [`translational`] says which ones the basis blends, and the rig does the others.
 
 use std::collections::BTreeMap;
 
-use fap_codec::{FAP_COUNT, FAP_TABLE, FapFrame, FapUnit, Fapu};
-use glam::{Quat, Vec3};
+use fap_codec::{FAP_COUNT, FAP_TABLE, FapFrame, FapUnit, Fapu, FeaturePoint};
+use glam::{Quat, Vec2, Vec3};
 
 use crate::model::{FaceModel, ModelError};
 
 pub mod high_level;
 
-/// Whether the basis covers FAP `n`: every low-level FAP that translates its feature point.
+/// Whether the basis covers FAP `n`: every low-level FAP that translates its feature point. The
+/// others are the rig's: FAP3 (jaw), 23–26 (eyeballs), 29–30 (pupil dilation), 47 (tongue roll)
+/// and 48–50 (head); FAP1 and FAP2 become low-level values before the blend.
 pub fn translational(n: u8) -> bool {
     (3..=FAP_COUNT as u8).contains(&n) && !matches!(n, 3 | 23..=26 | 29 | 30 | 47..=50)
 }
@@ -55,7 +75,9 @@ pub fn radius(n: u8, fapu: &Fapu) -> f32 {
 /// its radius.
 pub type RegionMap = BTreeMap<u8, Vec<u32>>;
 
-/// The rotating parts of a face: pivots and the positions that turn about them.
+/// The rotating parts of a face: pivots and the positions that turn about them, and the pupils and
+/// the tongue. Positions the model does not have are left out of the basis (`deform()` would skip
+/// them anyway); an empty list is a part the model lacks.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Rig {
     /// The jaw's hinge and the positions of the jaw (chin, lower lip, lower teeth).
@@ -65,6 +87,13 @@ pub struct Rig {
     pub head: Option<(Vec3, Option<Vec<u32>>)>,
     /// The eyeballs, left then right: each centre and the positions of that eyeball.
     pub eyes: [Option<(Vec3, Vec<u32>)>; 2],
+    /// The pupils, left then right: the positions of each pupil, scaled about the eye's pupil centre
+    /// (feature point 3.5 / 3.6) by `dilate_l_pupil` / `dilate_r_pupil` (FAP29 / FAP30). List them
+    /// in the eye too, so that they turn with the eyeball.
+    pub pupils: [Vec<u32>; 2],
+    /// The tongue's positions, which tongue_roll (FAP47) curls up about the tongue's midline (from
+    /// feature point 6.2 to 6.1, both needed).
+    pub tongue: Vec<u32>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -77,6 +106,33 @@ struct Jaw {
     mns: f32,
 }
 
+/// One pupil, ready to dilate.
+#[derive(Clone, Debug, PartialEq)]
+struct Pupil {
+    /// `(position, its rest x–y offset from the pupil centre)`.
+    positions: Vec<(u32, Vec2)>,
+    /// `r₀`: the largest offset's length.
+    radius: f32,
+    /// How much one unit of the FAP widens the radius: IRISD / 2.
+    growth: f32,
+    /// `r_max`: the widest the pupil may become, `max(IRISD0 / 2, r₀)`.
+    limit: f32,
+}
+
+/// The tongue, ready to roll.
+#[derive(Clone, Debug, PartialEq)]
+struct Tongue {
+    /// Feature point 6.1's position: where the midline ends.
+    tip: u32,
+    /// Feature point 6.2's position: where the midline starts, and the pivot.
+    body: u32,
+    /// The positions on the side toward `ŷ × (tip − body)` at rest (for a tongue pointing forward,
+    /// the face's own left), which turn by `+θ`.
+    left: Vec<u32>,
+    /// The positions on the other side, which turn by `−θ`.
+    right: Vec<u32>,
+}
+
 /// The sparse per-FAP displacement basis of one model, and its rig.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeformationBasis {
@@ -85,13 +141,23 @@ pub struct DeformationBasis {
     jaw: Option<Jaw>,
     head: Option<(Vec3, Option<Vec<u32>>)>,
     eyes: [Option<(Vec3, Vec<u32>)>; 2],
+    pupils: [Option<Pupil>; 2],
+    tongue: Option<Tongue>,
 }
 
 impl DeformationBasis {
     /// The basis of `model` for every translational FAP whose feature points it defines, and the
-    /// rotations `rig` gives (the jaw needs feature point 2.1).
+    /// rotations `rig` gives (the jaw needs feature point 2.1, a pupil its centre 3.5 / 3.6, the
+    /// tongue 6.1 and 6.2).
     pub fn new(model: &FaceModel, regions: &RegionMap, rig: &Rig) -> Result<Self, ModelError> {
         let fapu = model.fapu()?;
+        let rest = &model.mesh.positions;
+        let position_count = u32::try_from(rest.len()).unwrap_or(u32::MAX);
+        let present = |list: &[u32]| -> Vec<u32> { list.iter().copied().filter(|&i| i < position_count).collect() };
+        let need = |fap: u8, point: FeaturePoint| {
+            let index = *model.feature_points.get(&point).ok_or(ModelError::MissingFeaturePoint { fap, point })?;
+            Ok::<_, ModelError>((index, rest[index as usize]))
+        };
         let mut entries = vec![Vec::new(); FAP_COUNT];
         for n in (3..=FAP_COUNT as u8).filter(|&n| translational(n)) {
             let info = &FAP_TABLE[usize::from(n) - 1];
@@ -124,14 +190,48 @@ impl DeformationBasis {
         }
         let jaw = match &rig.jaw {
             Some((pivot, positions)) => {
-                let chin_point = fap_codec::FeaturePoint::new(2, 1);
+                let chin_point = FeaturePoint::new(2, 1);
                 let chin =
                     model.point(chin_point).ok_or(ModelError::MissingFeaturePoint { fap: 3, point: chin_point })?;
-                Some(Jaw { pivot: *pivot, positions: positions.clone(), chin: chin - *pivot, mns: fapu.mns as f32 })
+                Some(Jaw { pivot: *pivot, positions: present(positions), chin: chin - *pivot, mns: fapu.mns as f32 })
             }
             None => None,
         };
-        Ok(DeformationBasis { entries, jaw, head: rig.head.clone(), eyes: rig.eyes.clone() })
+        let head = rig.head.as_ref().map(|(pivot, positions)| (*pivot, positions.as_deref().map(present)));
+        let eyes = rig.eyes.clone().map(|eye| eye.map(|(centre, positions)| (centre, present(&positions))));
+        let mut pupils = [None, None];
+        let centres = [(29u8, FeaturePoint::new(3, 5)), (30, FeaturePoint::new(3, 6))];
+        for (k, (fap, point)) in centres.into_iter().enumerate() {
+            let listed = present(&rig.pupils[k]);
+            if listed.is_empty() {
+                continue;
+            }
+            let (_, centre) = need(fap, point)?;
+            let positions: Vec<(u32, Vec2)> =
+                listed.into_iter().map(|i| (i, (rest[i as usize] - centre).truncate())).collect();
+            let radius = positions.iter().map(|(_, o)| o.length()).fold(0.0f32, f32::max);
+            let irisd = fapu.irisd as f32;
+            pupils[k] = Some(Pupil { positions, radius, growth: irisd / 2.0, limit: (irisd * 512.0).max(radius) });
+        }
+        let listed = present(&rig.tongue);
+        let tongue = if listed.is_empty() {
+            None
+        } else {
+            let (tip, tip_at) = need(47, FeaturePoint::new(6, 1))?;
+            let (body, body_at) = need(47, FeaturePoint::new(6, 2))?;
+            let side = Vec3::Y.cross(tip_at - body_at).normalize_or_zero();
+            let (mut left, mut right) = (Vec::new(), Vec::new());
+            for i in listed.into_iter().filter(|&i| i != tip && i != body) {
+                let s = (rest[i as usize] - body_at).dot(side);
+                if s > 0.0 {
+                    left.push(i);
+                } else if s < 0.0 {
+                    right.push(i);
+                }
+            }
+            Some(Tongue { tip, body, left, right })
+        };
+        Ok(DeformationBasis { entries, jaw, head, eyes, pupils, tongue })
     }
 
     /// The `(position, displacement per unit)` entries of FAP `n`.
@@ -140,8 +240,8 @@ impl DeformationBasis {
     }
 
     /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs (FAP1/FAP2 turned
-    /// into their profiles first), then the jaw, eyeball and head rotations. `out` is resized to
-    /// `rest`.
+    /// into their profiles first), then the jaw, the tongue roll, the pupils, the eyeballs and the
+    /// head. `out` is resized to `rest`.
     pub fn deform(&self, rest: &[Vec3], frame: &FapFrame, out: &mut Vec<Vec3>) {
         let frame = &high_level::effective_frame(frame);
         out.clear();
@@ -164,6 +264,14 @@ impl DeformationBasis {
                 if let Some(p) = out.get_mut(i as usize) {
                     *p = jaw.pivot + turn * (*p - jaw.pivot);
                 }
+            }
+        }
+        if let (Some(tongue), Some(value)) = (&self.tongue, frame.get(47)) {
+            tongue.roll(value as f32 * 1e-5, out);
+        }
+        for (pupil, n) in self.pupils.iter().zip([29u8, 30]) {
+            if let (Some(pupil), Some(value)) = (pupil, frame.get(n)) {
+                pupil.dilate(value as f32, out);
             }
         }
         // Eyeballs turn about their centres before the head carries them: yaw (23 left eye, 24 right)
@@ -197,6 +305,44 @@ impl DeformationBasis {
                     }
                     None => out.iter_mut().for_each(|p| *p = apply(*p)),
                 }
+            }
+        }
+    }
+}
+
+impl Tongue {
+    /// Turns each side about the midline, as it lies in `out`, by `±angle`.
+    fn roll(&self, angle: f32, out: &mut [Vec3]) {
+        let (Some(&tip), Some(&body)) = (out.get(self.tip as usize), out.get(self.body as usize)) else { return };
+        let axis = (tip - body).normalize_or_zero();
+        if angle == 0.0 || axis == Vec3::ZERO {
+            return;
+        }
+        for (positions, angle) in [(&self.left, angle), (&self.right, -angle)] {
+            let turn = Quat::from_axis_angle(axis, angle);
+            for &i in positions {
+                if let Some(p) = out.get_mut(i as usize) {
+                    *p = body + turn * (*p - body);
+                }
+            }
+        }
+    }
+}
+
+impl Pupil {
+    /// Moves the pupil's positions so that its radius becomes `r₀ + value · growth`, within
+    /// `0..=limit`.
+    fn dilate(&self, value: f32, out: &mut [Vec3]) {
+        if value == 0.0 || self.radius <= 0.0 {
+            return;
+        }
+        // max/min rather than clamp: no panic whatever a decoded basis holds.
+        let radius = (self.radius + value * self.growth).max(0.0).min(self.limit);
+        let scale = (radius - self.radius) / self.radius;
+        for &(i, offset) in &self.positions {
+            if let Some(p) = out.get_mut(i as usize) {
+                p.x += offset.x * scale;
+                p.y += offset.y * scale;
             }
         }
     }

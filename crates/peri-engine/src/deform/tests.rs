@@ -11,6 +11,15 @@ fn face() -> FaceModel {
     flat_face(40).0
 }
 
+fn at(model: &FaceModel, group: u8, index: u8) -> usize {
+    model.feature_points[&FeaturePoint::new(group, index)] as usize
+}
+
+/// The positions `out` moved from `rest`.
+fn moved(rest: &[Vec3], out: &[Vec3]) -> Vec<u32> {
+    rest.iter().zip(out).enumerate().filter(|(_, (a, b))| a != b).map(|(i, _)| i as u32).collect()
+}
+
 #[test]
 fn every_translational_fap_moves_its_feature_point_by_value_times_fapu_along_its_direction() {
     let model = face();
@@ -70,10 +79,11 @@ fn a_region_keeps_the_upper_lips_faps_off_the_lower_lip() {
 }
 
 #[test]
-fn rotational_faps_are_not_in_the_basis_yet() {
-    let basis = DeformationBasis::new(&face(), &RegionMap::new(), &Rig::default()).unwrap();
+fn the_rigs_faps_are_not_in_the_translational_basis() {
+    let (model, rig) = flat_face(40);
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
     for n in [3u8, 23, 24, 25, 26, 29, 30, 47, 48, 49, 50] {
-        // (FAP3, 23–26 and 48–50 are rotations of the rig; the others are not done yet.)
+        // (FAP3, 23–26 and 48–50 are rotations of the rig, 29–30 its pupils, 47 its tongue.)
         assert!(!translational(n) && basis.entries(n).is_empty(), "FAP{n}");
     }
     assert!(translational(4) && !basis.entries(4).is_empty());
@@ -163,4 +173,149 @@ fn eyeball_faps_turn_only_their_own_eyeball() {
     assert!(((-r.y).atan2(r.z) - 0.1).abs() < 1e-5, "{r}");
     let moved = rest.iter().zip(&out).filter(|(a, b)| a != b).count();
     assert_eq!(moved, 2, "only the two pupils move");
+}
+
+#[test]
+fn dilating_a_pupil_widens_its_diameter_by_value_times_irisd_and_never_past_the_iris() {
+    let (model, rig) = flat_face(40);
+    let fapu = model.fapu().unwrap();
+    let (irisd, iris_radius) = (fapu.irisd as f32, (fapu.irisd * 512.0) as f32);
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let rest = &model.mesh.positions;
+    let mut out = Vec::new();
+    for (fap, side, centre) in [(29u8, 0usize, at(&model, 3, 5)), (30, 1, at(&model, 3, 6))] {
+        let ring: Vec<u32> = rig.pupils[side].iter().copied().filter(|&i| i as usize != centre).collect();
+        let radius_of = |ps: &[Vec3]| -> Vec<f32> {
+            ring.iter().map(|&i| (ps[i as usize] - ps[centre]).truncate().length()).collect()
+        };
+        let r0 = radius_of(rest).into_iter().fold(0.0f32, f32::max);
+        // The synthetic pupil is a neutral one: a third of the iris.
+        assert!((r0 - iris_radius / 3.0).abs() < 1e-6, "{r0}");
+        for value in [300, 120, -150, 682, 683, 5_000, -340, -400] {
+            let mut frame = FapFrame::default();
+            frame.set(fap, value);
+            basis.deform(rest, &frame, &mut out);
+            let want = (r0 + value as f32 * irisd / 2.0).clamp(0.0, iris_radius);
+            for (k, r) in radius_of(&out).into_iter().enumerate() {
+                assert!((r - want).abs() < 2e-6, "FAP{fap} {value}: ring position {k} at radius {r}, want {want}");
+                assert!(r <= iris_radius + 1e-6, "FAP{fap} {value}: the pupil passed the iris ({r})");
+            }
+            if want > 0.0 && want < iris_radius {
+                // value units widen the diameter by value · IRISD.
+                let grown = 2.0 * (radius_of(&out)[0] - r0);
+                assert!((grown - value as f32 * irisd).abs() < 4e-6, "FAP{fap} {value}: diameter grew {grown}");
+            }
+            // Radially: each position keeps its direction from the centre, and its depth.
+            for &i in &ring {
+                let (a, b) = ((rest[i as usize] - rest[centre]).truncate(), (out[i as usize] - out[centre]).truncate());
+                if want > 0.0 {
+                    assert!(a.normalize().dot(b.normalize()) > 1.0 - 1e-6);
+                }
+                assert_eq!(out[i as usize].z, rest[i as usize].z);
+            }
+            // Nothing but this pupil's ring moves.
+            let moved = moved(rest, &out);
+            assert!(!moved.is_empty() && moved.iter().all(|i| ring.contains(i)), "FAP{fap} {value}: moved {moved:?}");
+        }
+    }
+}
+
+#[test]
+fn a_dilated_pupil_turns_with_its_eyeball() {
+    let (model, rig) = flat_face(40);
+    let irisd = model.fapu().unwrap().irisd as f32;
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let rest = &model.mesh.positions;
+    let centre = at(&model, 3, 5);
+    let ring: Vec<usize> = rig.pupils[0].iter().map(|&i| i as usize).filter(|&i| i != centre).collect();
+    let r0 = (rest[ring[0]] - rest[centre]).truncate().length();
+    let mut frame = FapFrame::default();
+    frame.set(29, 200);
+    frame.set(23, 30_000);
+    let mut out = Vec::new();
+    basis.deform(rest, &frame, &mut out);
+    // The ring lies PUPIL_Z in front of the centre: its distance to it, kept by the turn, is that of
+    // the dilated pupil.
+    let want = ((r0 + 200.0 * irisd / 2.0).powi(2) + crate::model::synthetic::PUPIL_Z.powi(2)).sqrt();
+    for &i in &ring {
+        assert!((out[i].distance(out[centre]) - want).abs() < 2e-6);
+    }
+    assert!(out[centre].x > rest[centre].x, "the eyeball turned to the face's left");
+}
+
+#[test]
+fn tongue_roll_lifts_both_sides_by_its_angle_and_leaves_the_midline() {
+    let (model, rig) = flat_face(40);
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let rest = &model.mesh.positions;
+    let (tip, body) = (at(&model, 6, 1), at(&model, 6, 2));
+    let (left, right) = (at(&model, 6, 3), at(&model, 6, 4));
+    let mut out = Vec::new();
+    for au in [20_000i32, 5_000, 78_540] {
+        let angle = au as f32 * 1e-5;
+        let mut frame = FapFrame::default();
+        frame.set(47, au);
+        basis.deform(rest, &frame, &mut out);
+        // The midline runs along z at x = 0, y = 0.8: each side turns about it, upward.
+        for &i in &rig.tongue {
+            let (a, b) = (rest[i as usize] - rest[body], out[i as usize] - rest[body]);
+            assert!((a.z - b.z).abs() < 1e-6 && (a.truncate().length() - b.truncate().length()).abs() < 1e-6);
+            if a.x == 0.0 {
+                assert_eq!(a, b, "the midline stays");
+                continue;
+            }
+            let lift = b.y.atan2(b.x.abs());
+            assert!((lift - angle).abs() < 2e-6, "AU {au}: position {i} lifted by {lift} rad, want {angle}");
+        }
+        // Symmetric: the sides mirror each other.
+        let (l, r) = (out[left], out[right]);
+        assert!((l.x + r.x).abs() < 1e-6 && (l.y - r.y).abs() < 1e-6 && l.z == r.z, "{l} {r}");
+        assert!(l.y > rest[left].y);
+        assert_eq!((out[tip], out[body]), (rest[tip], rest[body]));
+        // Nothing but the tongue's sides moves.
+        let moved = moved(rest, &out);
+        assert_eq!(moved.len(), 6, "6.3, 6.4 and the four corners: {moved:?}");
+        assert!(moved.iter().all(|i| rig.tongue.contains(i)));
+    }
+}
+
+#[test]
+fn tongue_roll_follows_the_tongue_where_the_blend_took_it() {
+    let (model, rig) = flat_face(40);
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &rig).unwrap();
+    let rest = &model.mesh.positions;
+    let (tip, body) = (at(&model, 6, 1), at(&model, 6, 2));
+    let mut raised = FapFrame::default();
+    raised.set(44, 600); // raise_tongue_tip: the midline tilts up toward the tip
+    let mut rolled = raised;
+    rolled.set(47, 30_000);
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    basis.deform(rest, &raised, &mut a);
+    basis.deform(rest, &rolled, &mut b);
+    assert!(a[tip].y > rest[tip].y);
+    let axis = (a[tip] - a[body]).normalize();
+    let distance_to_axis = |p: Vec3| (p - a[body]).reject_from_normalized(axis).length();
+    for &i in &rig.tongue {
+        let i = i as usize;
+        let (before, after) = (a[i], b[i]);
+        assert!((distance_to_axis(before) - distance_to_axis(after)).abs() < 1e-5, "position {i}");
+        assert!(((before - a[body]).dot(axis) - (after - a[body]).dot(axis)).abs() < 1e-5, "position {i}");
+        if rest[i].x == 0.0 {
+            assert_eq!(before, after, "the midline stays where the blend took it");
+        } else {
+            assert!(after.y > before.y, "position {i} lifts");
+        }
+    }
+}
+
+#[test]
+fn pupils_and_tongue_need_their_feature_points() {
+    let (mut model, rig) = flat_face(8);
+    model.feature_points.remove(&FeaturePoint::new(6, 2));
+    assert_eq!(
+        DeformationBasis::new(&model, &RegionMap::new(), &rig),
+        Err(ModelError::MissingFeaturePoint { fap: 47, point: FeaturePoint::new(6, 2) })
+    );
+    // Without a tongue in the rig the point is not needed.
+    assert!(DeformationBasis::new(&model, &RegionMap::new(), &Rig { tongue: Vec::new(), ..rig }).is_ok());
 }
