@@ -39,6 +39,8 @@
 //! translational blend; the jaw; the tongue roll; the pupils; the eyeballs (which carry the pupils,
 //! where the rig lists the pupils' positions with the eyes); the head last. Every FAP3–68 deforms:
 //! [`translational`] says which ones the basis blends, and the rig does the others.
+//!
+//! [`export`] writes a basis as bytes, for the browser viewer (`docs/basis-format.md`).
 
 use std::collections::BTreeMap;
 
@@ -47,7 +49,10 @@ use glam::{Quat, Vec2, Vec3};
 
 use crate::model::{FaceModel, ModelError};
 
+pub mod export;
 pub mod high_level;
+
+pub use export::BasisError;
 
 /// Whether the basis covers FAP `n`: every low-level FAP that translates its feature point. The
 /// others are the rig's: FAP3 (jaw), 23–26 (eyeballs), 29–30 (pupil dilation), 47 (tongue roll)
@@ -136,6 +141,8 @@ struct Tongue {
 /// The sparse per-FAP displacement basis of one model, and its rig.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeformationBasis {
+    /// How many positions the model has; every index below is less.
+    position_count: u32,
     /// Per FAP number − 1: `(position, displacement per unit of FAP value)`.
     entries: Vec<Vec<(u32, Vec3)>>,
     jaw: Option<Jaw>,
@@ -231,7 +238,12 @@ impl DeformationBasis {
             }
             Some(Tongue { tip, body, left, right })
         };
-        Ok(DeformationBasis { entries, jaw, head, eyes, pupils, tongue })
+        Ok(DeformationBasis { position_count, entries, jaw, head, eyes, pupils, tongue })
+    }
+
+    /// How many positions the model has (the basis names no position at or beyond this).
+    pub fn position_count(&self) -> u32 {
+        self.position_count
     }
 
     /// The `(position, displacement per unit)` entries of FAP `n`.
