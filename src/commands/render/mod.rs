@@ -52,7 +52,6 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
         return Err(format!("{}: the file has no frames to draw", args.input.display()));
     }
     let face = face_arg::load_face(args.model.as_deref())?;
-    note_unanimated(&face, &frames);
     let chosen: Vec<usize> = match args.frame {
         Some(i) if i >= frames.len() => {
             return Err(format!(
@@ -72,6 +71,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
         }
         None => (0..frames.len()).collect(),
     };
+    note_unanimated(&face, chosen.iter().map(|&i| &frames[i]));
     let size = args.size.unwrap_or(if kind == OutputKind::Png { 512 } else { 256 });
     let views = if args.compare { 2 } else { 1 };
     let fps = loaded.header.fps;
@@ -139,8 +139,8 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
 }
 
 /// Says once which FAPs of the file the face does not animate.
-fn note_unanimated(face: &Face, frames: &[FapFrame]) {
-    let used = frames.iter().fold(fap_codec::FapMask::EMPTY, |m, f| m.union(f.mask));
+fn note_unanimated<'a>(face: &Face, frames: impl Iterator<Item = &'a FapFrame>) {
+    let used = frames.fold(fap_codec::FapMask::EMPTY, |m, f| m.union(f.mask));
     let missing: Vec<String> = used
         .iter()
         .filter(|&n| n >= 3 && !face.animates.contains(n))
