@@ -47,3 +47,18 @@ pub fn face_manifest(data: &[u8]) {
     }
     let _ = face.basis();
 }
+
+/// Deformation bases: whatever reads writes back to the same bytes, and deforms without panicking.
+pub fn basis_round_trip(data: &[u8]) {
+    let Ok(basis) = crate::DeformationBasis::from_bytes(data) else { return };
+    let bytes = basis.to_bytes();
+    assert_eq!(crate::DeformationBasis::from_bytes(&bytes).as_ref(), Ok(&basis));
+    assert_eq!(bytes, data, "a basis has one encoding");
+    let rest = vec![glam::Vec3::ZERO; basis.position_count() as usize];
+    let mut frame = fap_codec::FapFrame::default();
+    for n in 3..=68u8 {
+        frame.set(n, 100);
+    }
+    let mut out = Vec::new();
+    basis.deform(&rest, &frame, &mut out);
+}

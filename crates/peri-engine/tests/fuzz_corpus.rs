@@ -56,3 +56,21 @@ fn the_manifest_seed_loads() {
     assert_eq!(face.peris.len(), 2);
     assert!(face.peris[1].placed);
 }
+
+#[test]
+fn basis_round_trip_corpus() {
+    replay("basis_round_trip", fuzz_checks::basis_round_trip);
+}
+
+/// The basis seed is the synthetic face's basis (`FACECAST_BLESS=1` rewrites it after a format
+/// change), so the fuzzer starts from a complete file with every section.
+#[test]
+fn the_basis_seed_is_the_synthetic_face() {
+    let (model, rig) = peri_engine::model::synthetic::flat_face(6);
+    let basis = peri_engine::DeformationBasis::new(&model, &Default::default(), &rig).unwrap();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/corpus/basis_round_trip/seed-synthetic.bin");
+    if std::env::var_os("FACECAST_BLESS").is_some() {
+        std::fs::write(path, basis.to_bytes()).unwrap();
+    }
+    assert_eq!(std::fs::read(path).unwrap(), basis.to_bytes(), "FACECAST_BLESS=1 rewrites the seed");
+}
