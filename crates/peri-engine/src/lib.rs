@@ -1,23 +1,31 @@
 //! # peri-engine
 //!
-//! The face engine of facecast. This first part holds **PERIs**, partial expression ratio images
-//! (`shared/reference/peri-method.md`): building a ratio image from a neutral and an expressive
-//! image, and composing a texture from the PERIs a FAP frame makes visible, with the front/side blend
-//! by head yaw; and the face model's mesh and feature points. The FAP-driven deformation covers the
-//! translational FAPs; a CPU renderer draws the result. The model loader's folder format and the
-//! `facecast render` command are still to come.
+//! The face engine of facecast: a FAP frame in, a face out. A [`Face`] (mesh, texture, MPEG-4
+//! feature points, rig and PERI library, loaded from the folder format of `docs/model-format.md`)
+//! is moved by a [`DeformationBasis`] — every low-level FAP as a sparse displacement, then the jaw,
+//! tongue, pupil, eyeball and head rotations — and its texture gains the skin changes geometry
+//! cannot show from **PERIs**, partial expression ratio images (`shared/reference/peri-method.md`):
+//! built from a neutral and an expressive image with the paper's five steps, composed by equations
+//! (4) and (5) with the front/side blend by head yaw. A deterministic CPU renderer draws the result;
+//! [`Player`] runs the three steps per frame.
 //!
-//! The engine does no network I/O and reads no files: callers hand it textures and frames.
+//! The engine does no network I/O. It reads files only through the face loader
+//! ([`Face::load_dir`], or [`Face::load`] over any [`face::FaceFiles`]); everything else takes
+//! bytes, textures and frames.
 //!
 //! ## Layout
-//! - [`deform`]: [`DeformationBasis`], the sparse per-FAP displacement basis (translational FAPs).
+//! - [`face`]: [`Face`], the folder format and its loader; ratio images as 16-bit PNGs.
 //! - [`model`]: [`FaceModel`] (a mesh with MPEG-4 feature points, checked) and its FAPU; an OBJ
-//!   parser.
+//!   parser; a synthetic flat face for tests and benchmarks.
+//! - [`deform`]: [`DeformationBasis`], the sparse per-FAP displacement basis and the rig's
+//!   rotations; viseme and expression profiles; the basis as bytes for the browser
+//!   (`docs/basis-format.md`).
+//! - [`peri`]: [`Peri`], [`RatioImage`], the builder, the composer and placement by anchors.
 //! - [`render`]: the CPU renderer (half-space rasteriser, z-buffer, perspective-correct bilinear
 //!   texturing, Lambert lighting), deterministic.
+//! - [`play`]: [`Player`], deform → compose → render with buffers kept between frames.
 //! - [`texture`]: [`Texture`] (8-bit sRGB) and [`Rect`].
 //! - [`color`]: sRGB ↔ linear light, exactly invertible on 8-bit values.
-//! - [`peri`]: [`Peri`], [`RatioImage`], the builder and the composer.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
