@@ -137,8 +137,8 @@ fn eye_surroundings(mut c: Rgb, lens: &Lens, x: f64, y: f64, side: f64) -> Rgb {
             c = scale(c, 1.0 - 0.06 * taper * smoothstep(crease + 0.25, crease - 0.1, y) * smoothstep(up, up + 0.1, y));
         }
         // A flick of lash beyond the outer corner, and the pink inner corner.
-        if out > w - 0.05 && out < w + 0.38 {
-            let s = (out - (w - 0.05)) / 0.43;
+        if out > w - 0.05 && out < w + 0.22 {
+            let s = (out - (w - 0.05)) / 0.27;
             let line = Y_EYE + 0.02 + 0.1 * s;
             let thick = 0.06 * (1.0 - s);
             c = mix(c, lash, 0.85 * smoothstep(thick, thick * 0.3, (y - line).abs()));

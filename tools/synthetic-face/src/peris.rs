@@ -117,7 +117,7 @@ fn glabella() -> Vec<Furrow> {
 }
 
 fn crows_feet(side: f64, w: f64) -> Vec<Furrow> {
-    let corner = [side * (X_EYE + w + 0.12), Y_EYE + 0.03];
+    let corner = [side * (X_EYE + w + 0.22), Y_EYE + 0.03];
     let mut out = Vec::new();
     for (angle, start, len, bend, depth) in [
         (-34.0, 0.2, 0.95, -0.1, 0.22),
@@ -149,7 +149,9 @@ fn dimple(side: f64, shift: f64, width: f64, depth: f64, highlight: f64) -> Vec<
 
 fn specs(lens_w: f64) -> Vec<Spec> {
     let eye = |side: f64| {
-        let (x0, x1) = (side * (X_EYE - lens_w - 0.05), side * (X_EYE + lens_w + 0.05));
+        // The whole eye, with the lash line's flick past the outer corner: the builder smooths the
+        // neutral beside what it keeps, so a dark line just outside the kept box would leave a ratio.
+        let (x0, x1) = (side * (X_EYE - lens_w - 0.05), side * (X_EYE + lens_w + 0.27));
         [x0.min(x1), x0.max(x1), Y_EYE - 0.55, Y_EYE + 0.62]
     };
     let brow = |side: f64| {
