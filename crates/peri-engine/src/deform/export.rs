@@ -194,7 +194,15 @@ impl DeformationBasis {
                 found: reserved.to_string(),
             });
         }
+        let at = r.at;
         r.positions = r.u32("the position count")?;
+        if r.positions as usize > crate::model::obj::MAX_VERTICES {
+            return Err(BasisError::Invalid {
+                offset: at,
+                expected: "a position count of at most 4 000 000 (a face mesh's limit)",
+                found: r.positions.to_string(),
+            });
+        }
         let mut entries = Vec::with_capacity(FAP_COUNT);
         for n in 1..=FAP_COUNT as u8 {
             let at = r.at;
