@@ -9,7 +9,7 @@ use fap_codec::FapFrame;
 use peri_engine::deform::{DeformationBasis, RegionMap};
 use peri_engine::model::synthetic::flat_face;
 use peri_engine::peri::builder::{BuildRegion, build_ratio};
-use peri_engine::render::{Camera, Lighting, render};
+use peri_engine::render::{Camera, Lighting, Renderer, render};
 use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
 
 fn skin(w: u32, h: u32) -> Texture {
@@ -73,7 +73,14 @@ fn benches(c: &mut Criterion) {
     let face_texture = skin(512, 512);
     let camera = Camera::facing(glam::Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
     basis.deform(&model.mesh.positions, &every, &mut moved);
-    c.bench_function("render 512x512", |b| {
+    // A player renders many frames with one texture: a kept `Renderer` (texture decoded to linear
+    // light once, buffers reused) drawing a steady-state frame. The one-shot `render` function also
+    // decodes the texture every call.
+    let mut renderer = Renderer::new(&face_texture);
+    c.bench_function("render 512x512 (Renderer, steady state)", |b| {
+        b.iter(|| renderer.render(&model.mesh, black_box(&moved), &camera, &Lighting::default(), (512, 512)))
+    });
+    c.bench_function("render 512x512 (render(), texture decoded per call)", |b| {
         b.iter(|| render(&model.mesh, black_box(&moved), &face_texture, &camera, &Lighting::default(), (512, 512)))
     });
     let neutral = skin(256, 256);

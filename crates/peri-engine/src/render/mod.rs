@@ -1,19 +1,39 @@
 //! A CPU renderer: the deformed mesh, textured and lit, into an RGB image.
 //!
-//! Half-space rasterisation with a top-left fill rule (shared edges are drawn once), a z-buffer,
-//! perspective-correct texture coordinates, bilinear texture sampling in linear light, and Lambert
-//! lighting from one directional light plus ambient, computed per corner (Gouraud) on normals
-//! recomputed from the deformed positions. Everything is plain `f32` arithmetic in a fixed order, so the same inputs give the same
-//! pixels on any machine (no fused multiply-adds, no threads, no time).
+//! Half-space rasterisation in exact integer arithmetic (1/256-pixel corners) with a top-left fill
+//! rule, so that shared edges are drawn once and no pixel falls between two triangles; a depth
+//! buffer; perspective-correct texture coordinates; bilinear texture sampling in linear light; and
+//! Lambert lighting from one directional light plus ambient, computed per corner (Gouraud) on
+//! normals recomputed from the deformed positions.
+//!
+//! How it goes fast (`raster.rs`, `linear.rs`): each row of a triangle is one span whose ends are
+//! walked down the rows exactly (no pixel of the bounding box is tested); the attributes are planes
+//! over the screen, evaluated at the span's first pixel and stepped along it; the depth is `1 / w`,
+//! interpolated with the attributes (it orders surfaces as the NDC depth does, being an affine
+//! function of it, and is more precise in `f32`); and the texture is decoded to linear light once,
+//! laid out so that a bilinear sample is four loads. [`Renderer`] keeps that texture and the
+//! buffers between frames; [`render`] is the one-shot form.
+//!
+//! Everything is plain `f32`/integer arithmetic in a fixed order (no fused multiply-adds, no
+//! platform-dependent NaN handling), so the same inputs give the same pixels on any machine. With
+//! several threads each draws whole bands of rows, and nothing a pixel's value depends on changes
+//! with the split: the pixels are the same for any number of threads.
 //!
 //! Triangles with a corner behind the near plane are skipped rather than clipped: a face seen from
 //! in front never has one.
 
+mod linear;
+mod raster;
+#[cfg(test)]
+mod reference;
+
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
-use crate::color::{encode_with, float_tables};
+use crate::color::float_tables;
 use crate::model::Mesh;
 use crate::texture::Texture;
+use linear::LinearTexture;
+use raster::{BAND_ROWS, Corner, Rows, Scene};
 
 /// Where the camera is and what it sees.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,147 +107,145 @@ impl Default for Lighting {
 
 /// Renders `mesh` with its positions replaced by `positions` (the deformed ones), textured with
 /// `texture`, into a `width × height` image.
+///
+/// This decodes `texture` to linear light on every call; to draw many frames with one texture, keep
+/// a [`Renderer`], which gives the same pixels.
 pub fn render(
     mesh: &Mesh,
     positions: &[Vec3],
     texture: &Texture,
     camera: &Camera,
     lighting: &Lighting,
-    (width, height): (u32, u32),
+    size: (u32, u32),
 ) -> Texture {
-    let mut image = Texture::filled(width, height, lighting.background);
-    if width == 0 || height == 0 {
-        return image;
-    }
-    let mut depth = vec![f32::INFINITY; width as usize * height as usize];
-    let aspect = width as f32 / height as f32;
-    let view_proj = camera.view_projection(aspect);
-    let normals = position_normals(mesh, positions);
-    let light = -lighting.direction.normalize_or_zero();
-    let (decode, encode) = float_tables();
-    // Lighting per corner (Gouraud), interpolated with the texture coordinates.
-    let corner = |v: u32| -> Option<(Vec4, Vec2, f32)> {
-        let vert = mesh.vertices.get(v as usize)?;
-        let p = *positions.get(vert.position as usize)?;
-        let clip = view_proj * p.extend(1.0);
-        let uv = vert.uv.unwrap_or(Vec2::ZERO);
-        let n = normals.get(vert.position as usize).copied().unwrap_or(Vec3::Z);
-        let shade = lighting.ambient + (1.0 - lighting.ambient) * n.dot(light).max(0.0);
-        Some((clip, uv, shade))
-    };
-    for tri in &mesh.triangles {
-        let (Some(a), Some(b), Some(c)) = (corner(tri[0]), corner(tri[1]), corner(tri[2])) else { continue };
-        if [a.0.w, b.0.w, c.0.w].iter().any(|&w| w <= camera.near * 0.999) {
-            continue;
+    Renderer::new(texture).render(mesh, positions, camera, lighting, size)
+}
+
+/// A renderer for many frames with one texture: the texture is decoded to linear light once, and
+/// the depth buffer and per-vertex work are kept between frames.
+///
+/// With [`Renderer::set_threads`] it splits each frame into bands of rows drawn on several threads;
+/// the pixels are the same whatever the number of threads.
+#[derive(Debug)]
+pub struct Renderer {
+    texture: LinearTexture,
+    threads: usize,
+    normals: Vec<Vec3>,
+    corners: Vec<Corner>,
+    depth: Vec<f32>,
+}
+
+impl Renderer {
+    /// A renderer drawing with `texture` (sRGB), on the calling thread only.
+    pub fn new(texture: &Texture) -> Self {
+        Renderer {
+            texture: LinearTexture::new(texture),
+            threads: 1,
+            normals: Vec::new(),
+            corners: Vec::new(),
+            depth: Vec::new(),
         }
-        // Screen space: x right, y down, pixel centres at +0.5.
-        let screen = |clip: Vec4| -> Vec3 {
-            let ndc = clip.truncate() / clip.w;
-            Vec3::new((ndc.x + 1.0) * 0.5 * width as f32, (1.0 - ndc.y) * 0.5 * height as f32, ndc.z)
+    }
+
+    /// Replaces the texture.
+    pub fn set_texture(&mut self, texture: &Texture) {
+        self.texture.set(texture);
+    }
+
+    /// Draws each frame on `threads` threads (the calling one and `threads − 1` scoped ones); 0
+    /// counts as 1. The pixels do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+    }
+
+    /// The number of threads a frame is drawn on.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Renders `mesh` with its positions replaced by `positions`, into a `width × height` image:
+    /// the same pixels as [`render`] with this renderer's texture.
+    pub fn render(
+        &mut self,
+        mesh: &Mesh,
+        positions: &[Vec3],
+        camera: &Camera,
+        lighting: &Lighting,
+        (width, height): (u32, u32),
+    ) -> Texture {
+        let len = width as usize * height as usize;
+        let mut pixels = vec![lighting.background; len];
+        if len == 0 {
+            return Texture::from_pixels(width, height, pixels).expect("the pixel count is width × height");
+        }
+        self.depth.clear();
+        self.depth.resize(len, f32::NEG_INFINITY);
+        let aspect = width as f32 / height as f32;
+        let view_proj = camera.view_projection(aspect);
+        position_normals_into(mesh, positions, &mut self.normals);
+        let light = -lighting.direction.normalize_or_zero();
+        let screen = (width as f32, height as f32);
+        let normals = &self.normals;
+        let texels = self.texture.size();
+        // Lighting per corner (Gouraud), interpolated with the texture coordinates.
+        self.corners.clear();
+        self.corners.extend(mesh.vertices.iter().map(|vert| {
+            let Some(&p) = positions.get(vert.position as usize) else { return Corner::SKIP };
+            let clip = view_proj * p.extend(1.0);
+            let uv = vert.uv.unwrap_or(Vec2::ZERO);
+            let n = normals.get(vert.position as usize).copied().unwrap_or(Vec3::Z);
+            let shade = lighting.ambient + (1.0 - lighting.ambient) * n.dot(light).max(0.0);
+            Corner::new(clip, uv, shade, camera.near, screen, texels)
+        }));
+        let (_, encode) = float_tables();
+        let encode = encode.try_into().expect("the encode table has ENCODE_MAX + 1 entries");
+        let scene = Scene {
+            corners: &self.corners,
+            triangles: &mesh.triangles,
+            texture: self.texture.view(),
+            encode,
+            width,
+            height,
         };
-        let (sa, sb, sc) = (screen(a.0), screen(b.0), screen(c.0));
-        // Coverage in exact integer arithmetic on 1/256-pixel coordinates: two triangles sharing an
-        // edge compute the same edge values with opposite signs, so no pixel falls between them.
-        let fixed = |v: Vec3| -> Option<[i64; 2]> {
-            let (x, y) = (v.x * SUBPIXEL, v.y * SUBPIXEL);
-            (x.abs() < 1e12 && y.abs() < 1e12).then(|| [x.round() as i64, y.round() as i64])
-        };
-        let (Some(fa), Some(fb), Some(fc)) = (fixed(sa), fixed(sb), fixed(sc)) else { continue };
-        let area = edge_fixed(fa, fb, fc);
-        // Counter-clockwise in model space is clockwise on a y-down screen: negative area is the front.
-        if area >= 0 {
-            continue;
+        // Bands of rows, dealt round the workers.
+        let workers = self.threads.min(height.div_ceil(BAND_ROWS) as usize).max(1);
+        let band_count = height.div_ceil(BAND_ROWS) as usize;
+        let mut shares: Vec<Rows<'_>> = (0..workers)
+            .map(|worker| Rows {
+                rows: (0..height).map(|_| None).collect(),
+                mine: (0..band_count).map(|band| band % workers == worker).collect(),
+            })
+            .collect();
+        for (y, row) in pixels.chunks_mut(width as usize).zip(self.depth.chunks_mut(width as usize)).enumerate() {
+            shares[(y / BAND_ROWS as usize) % workers].rows[y] = Some(row);
         }
-        let inv_area = 1.0 / -(area as f64);
-        // Per-corner attributes divided by w, for perspective-correct interpolation.
-        let (iwa, iwb, iwc) = (1.0 / a.0.w, 1.0 / b.0.w, 1.0 / c.0.w);
-        let attr = |k: (Vec4, Vec2, f32), iw: f32| Vec4::new(k.1.x * iw, k.1.y * iw, k.2 * iw, iw);
-        let (pa, pb, pc) = (attr(a, iwa), attr(b, iwb), attr(c, iwc));
-        let min_x = sa.x.min(sb.x).min(sc.x).floor().max(0.0) as u32;
-        let max_x = (sa.x.max(sb.x).max(sc.x).ceil().min(width as f32) as u32).min(width);
-        let min_y = sa.y.min(sb.y).min(sc.y).floor().max(0.0) as u32;
-        let max_y = (sa.y.max(sb.y).max(sc.y).ceil().min(height as f32) as u32).min(height);
-        // Edges oriented so that inside is positive; stepped exactly along each row.
-        let edges = [(fc, fb), (fa, fc), (fb, fa)];
-        let step = edges.map(|(from, to)| -(to[1] - from[1]) * SUBPIXEL as i64);
-        let top_left = edges.map(|(from, to)| top_left_edge(from, to));
-        let pixels_per_row = width as usize;
-        let half = SUBPIXEL as i64 / 2;
-        for y in min_y..max_y {
-            let start = [i64::from(min_x) * SUBPIXEL as i64 + half, i64::from(y) * SUBPIXEL as i64 + half];
-            let mut w = edges.map(|(from, to)| edge_fixed(from, to, start));
-            let mut entered = false;
-            for x in min_x..max_x {
-                let covered = (0..3).all(|e| w[e] > 0 || (w[e] == 0 && top_left[e]));
-                if covered {
-                    entered = true;
-                    let l = w.map(|v| (v as f64 * inv_area) as f32);
-                    let z = l[0] * sa.z + l[1] * sb.z + l[2] * sc.z;
-                    let k = y as usize * pixels_per_row + x as usize;
-                    if z < depth[k] {
-                        depth[k] = z;
-                        let q = pa * l[0] + pb * l[1] + pc * l[2];
-                        let (uv, shade) = (Vec2::new(q.x, q.y) / q.w, q.z / q.w);
-                        let texel = sample(texture, decode, uv);
-                        let e = |c: f32| encode_with(encode, c * shade);
-                        image.set(x, y, [e(texel[0]), e(texel[1]), e(texel[2])]);
-                    }
-                } else if entered {
-                    break;
+        let (first, rest) = shares.split_first_mut().expect("at least one worker");
+        if rest.is_empty() {
+            raster::draw(&scene, first);
+        } else {
+            std::thread::scope(|s| {
+                for share in rest {
+                    s.spawn(|| raster::draw(&scene, share));
                 }
-                for e in 0..3 {
-                    w[e] += step[e];
-                }
-            }
+                raster::draw(&scene, first);
+            });
         }
+        drop(shares);
+        Texture::from_pixels(width, height, pixels).expect("the pixel count is width × height")
     }
-    image
-}
-
-/// Sub-pixel resolution of the coverage test.
-const SUBPIXEL: f32 = 256.0;
-
-/// Twice the signed area of `(a, b, p)`, exactly, in 1/256-pixel units.
-#[inline]
-fn edge_fixed(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
-    (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
-}
-
-/// The top-left rule: a pixel exactly on an edge belongs to the triangle only if the edge is a top
-/// or a left edge, so that two triangles sharing it never both draw it.
-#[inline]
-fn top_left_edge(from: [i64; 2], to: [i64; 2]) -> bool {
-    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
-    (dy == 0 && dx < 0) || dy > 0
-}
-
-/// Bilinear sample in linear light; `uv` with `(0, 0)` at the bottom-left, clamped to the edge.
-fn sample(texture: &Texture, decode: &[f32; 256], uv: Vec2) -> [f32; 3] {
-    let (w, h) = (texture.width(), texture.height());
-    if w == 0 || h == 0 {
-        return [1.0; 3];
-    }
-    let x = (uv.x.clamp(0.0, 1.0) * w as f32 - 0.5).clamp(0.0, (w - 1) as f32);
-    let y = ((1.0 - uv.y.clamp(0.0, 1.0)) * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
-    // x and y are clamped to ≥ 0, so truncation is the floor (and avoids a libm call).
-    let (x0, y0) = (x as u32, y as u32);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (tx, ty) = (x - x0 as f32, y - y0 as f32);
-    let px = |x: u32, y: u32| {
-        let p = texture.get(x, y);
-        [decode[usize::from(p[0])], decode[usize::from(p[1])], decode[usize::from(p[2])]]
-    };
-    let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
-    std::array::from_fn(|k| {
-        let top = a[k] + (b[k] - a[k]) * tx;
-        let bottom = c[k] + (d[k] - c[k]) * tx;
-        top + (bottom - top) * ty
-    })
 }
 
 /// Area-weighted normals per position, from the (deformed) triangles.
 pub fn position_normals(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
-    let mut normals = vec![Vec3::ZERO; positions.len()];
+    let mut normals = Vec::new();
+    position_normals_into(mesh, positions, &mut normals);
+    normals
+}
+
+/// [`position_normals`] into a buffer kept between frames.
+fn position_normals_into(mesh: &Mesh, positions: &[Vec3], normals: &mut Vec<Vec3>) {
+    normals.clear();
+    normals.resize(positions.len(), Vec3::ZERO);
     for tri in &mesh.triangles {
         let idx = tri.map(|v| mesh.vertices.get(v as usize).map(|v| v.position as usize));
         let [Some(i), Some(j), Some(k)] = idx else { continue };
@@ -237,7 +255,9 @@ pub fn position_normals(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
             normals[p] += n;
         }
     }
-    normals.iter().map(|n| n.normalize_or(Vec3::Z)).collect()
+    for n in normals.iter_mut() {
+        *n = n.normalize_or(Vec3::Z);
+    }
 }
 
 #[cfg(test)]

@@ -121,3 +121,203 @@ fn a_mesh_of_many_small_triangles_leaves_no_cracks() {
         }
     }
 }
+
+/// The synthetic face deformed by `frame`.
+fn deformed_face(cells: u32, frame: &fap_codec::FapFrame) -> (Mesh, Vec<Vec3>) {
+    let (model, rig) = crate::model::synthetic::flat_face(cells);
+    let basis = crate::deform::DeformationBasis::new(&model, &Default::default(), &rig).unwrap();
+    let mut moved = Vec::new();
+    basis.deform(&model.mesh.positions, frame, &mut moved);
+    (model.mesh, moved)
+}
+
+/// The bench's frame: every FAP set, the jaw open and the head turned. The mesh folds over itself
+/// in places, where two triangles lie at almost the same depth.
+fn every_fap() -> fap_codec::FapFrame {
+    let mut frame = fap_codec::FapFrame::default();
+    for n in 3..=68u8 {
+        frame.set(n, if matches!(n, 48..=50) { 20_000 } else { 150 });
+    }
+    frame
+}
+
+/// A mild frame: the jaw a little open, the head a little turned; no folds.
+fn mild() -> fap_codec::FapFrame {
+    let mut frame = fap_codec::FapFrame::default();
+    frame.set(3, 200);
+    frame.set(49, 8_000);
+    frame
+}
+
+/// A texture without hard edges, so that a tiny change of texture coordinate is a tiny change of
+/// colour.
+fn smooth_texture(w: u32, h: u32) -> Texture {
+    let pixels = (0..h)
+        .flat_map(|y| {
+            (0..w)
+                .map(move |x| [(60 + x * 150 / w) as u8, (40 + y * 180 / h) as u8, (90 + (x + y) * 60 / (w + h)) as u8])
+        })
+        .collect();
+    Texture::from_pixels(w, h, pixels).unwrap()
+}
+
+fn background_mask(img: &Texture, background: [u8; 3]) -> Vec<bool> {
+    img.pixels().iter().map(|&p| p == background).collect()
+}
+
+fn max_channel_difference(a: &Texture, b: &Texture) -> u8 {
+    a.pixels().iter().zip(b.pixels()).flat_map(|(p, q)| (0..3).map(move |k| p[k].abs_diff(q[k]))).max().unwrap()
+}
+
+#[test]
+fn the_span_rasteriser_covers_exactly_the_pixels_the_per_pixel_test_covers() {
+    let tex = smooth_texture(64, 64);
+    let light = Lighting::default();
+    for (frame, folds) in [(mild(), false), (every_fap(), true)] {
+        let (mesh, moved) = deformed_face(40, &frame);
+        for (w, h, distance) in [(256, 256, 24.0), (200, 120, 18.0), (97, 61, 30.0), (512, 512, 24.0)] {
+            let cam = Camera::facing(Vec3::new(0.0, 4.0, 0.0), distance, 0.9);
+            let fast = render(&mesh, &moved, &tex, &cam, &light, (w, h));
+            let old = reference::render(&mesh, &moved, &tex, &cam, &light, (w, h));
+            let covered = background_mask(&fast, light.background);
+            assert_eq!(covered, background_mask(&old, light.background), "{w}x{h}");
+            // Attributes are interpolated a little differently (planes instead of per-pixel
+            // barycentrics, 1/w as the depth): colours may differ by a rounding. Where the mesh
+            // folds, two triangles at almost the same depth may also swap places.
+            let differ =
+                fast.pixels().iter().zip(old.pixels()).filter(|(p, q)| (0..3).any(|k| p[k].abs_diff(q[k]) > 1));
+            let allowed = if folds { covered.iter().filter(|&&bg| !bg).count() / 1000 } else { 0 };
+            assert!(
+                differ.count() <= allowed,
+                "{w}x{h}, folds {folds}: max difference {}",
+                max_channel_difference(&fast, &old)
+            );
+        }
+    }
+}
+
+/// Triangles at distinct depths, each sampling one colour of the texture, with corners often
+/// exactly on pixel centres and edges often exactly through them: the top-left rule decides many
+/// pixels, and the rasteriser must decide them as the per-pixel test does.
+#[test]
+fn the_span_rasteriser_applies_the_top_left_rule_as_the_per_pixel_test_does() {
+    let (w, h) = (64u32, 48u32);
+    let cam = Camera::facing(Vec3::ZERO, 10.0, 0.8);
+    // Model coordinates of a screen position, for points on the plane z = 0 facing the camera.
+    let t = 1.0 / (cam.fov_y * 0.5).tan();
+    let aspect = w as f32 / h as f32;
+    let at = |sx: f32, sy: f32| {
+        let (nx, ny) = (sx / w as f32 * 2.0 - 1.0, 1.0 - sy / h as f32 * 2.0);
+        (nx * aspect * cam.eye.z / t, ny * cam.eye.z / t)
+    };
+    // A 3-wide band of one colour per triangle: small texture-coordinate errors keep the colour.
+    let colours = 40u32;
+    let pixels = (0..colours * 3).map(|i| [(i / 3 * 6) as u8, 255 - (i / 3 * 5) as u8, ((i / 3) * 37 % 256) as u8]);
+    let tex = Texture::from_pixels(colours * 3, 1, pixels.collect()).unwrap();
+    let mut seed = 12345u32;
+    let mut next = |n: u32| {
+        seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (seed >> 8) % n
+    };
+    let mut obj = String::new();
+    let mut faces = String::new();
+    for k in 0..colours {
+        // Corners on pixel centres or half-way between them, some shared between triangles.
+        let mut corner = || {
+            let (sx, sy) = (next(2 * w) as f32 * 0.5 + 0.5, next(2 * h) as f32 * 0.5 + 0.5);
+            at(sx, sy)
+        };
+        let (a, b, c) = (corner(), corner(), corner());
+        let z = -(k as f32) * 0.01;
+        for (x, y) in [a, b, c] {
+            obj += &format!("v {x} {y} {z}\n");
+        }
+        obj += &format!("vt {} 0.5\n", (3 * k + 1) as f32 / (3 * colours) as f32 + 0.5 / (3 * colours) as f32);
+        // Both windings: one of them faces the camera.
+        let (i, t) = (3 * k + 1, k + 1);
+        faces += &format!("f {i}/{t} {}/{t} {}/{t}\nf {i}/{t} {}/{t} {}/{t}\n", i + 1, i + 2, i + 2, i + 1);
+    }
+    let mesh = parse_obj(&(obj + &faces)).unwrap();
+    let light = Lighting { ambient: 1.0, ..flat_light() };
+    let fast = render(&mesh, &mesh.positions, &tex, &cam, &light, (w, h));
+    let old = reference::render(&mesh, &mesh.positions, &tex, &cam, &light, (w, h));
+    assert_eq!(fast, old);
+}
+
+#[test]
+fn threads_give_the_same_pixels_as_one() {
+    let (mesh, moved) = deformed_face(30, &every_fap());
+    let tex = smooth_texture(32, 32);
+    for (w, h) in [(160, 150), (64, 300), (33, 17)] {
+        let cam = Camera::facing(Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
+        let mut renderer = Renderer::new(&tex);
+        let one = renderer.render(&mesh, &moved, &cam, &Lighting::default(), (w, h));
+        for threads in [2, 3, 4, 7, 64] {
+            renderer.set_threads(threads);
+            assert_eq!(renderer.threads(), threads);
+            let many = renderer.render(&mesh, &moved, &cam, &Lighting::default(), (w, h));
+            assert!(many == one, "{w}x{h}, {threads} threads");
+        }
+    }
+    // One big quad across every band.
+    let mesh = quad(0.0, false);
+    let cam = Camera::facing(Vec3::ZERO, 2.5, 1.0);
+    let mut renderer = Renderer::new(&two_colour_texture());
+    let one = renderer.render(&mesh, &mesh.positions, &cam, &flat_light(), (90, 130));
+    renderer.set_threads(5);
+    assert_eq!(renderer.render(&mesh, &mesh.positions, &cam, &flat_light(), (90, 130)), one);
+}
+
+#[test]
+fn a_kept_renderer_gives_what_render_gives_frame_after_frame() {
+    let (mesh, moved) = deformed_face(20, &every_fap());
+    let (tex, other) = (smooth_texture(40, 30), two_colour_texture());
+    let cam = Camera::facing(Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
+    let light = Lighting::default();
+    let mut renderer = Renderer::new(&tex);
+    // Sizes change between frames: the buffers follow.
+    for size in [(96, 96), (40, 70), (96, 96), (0, 5), (128, 64)] {
+        let want = render(&mesh, &moved, &tex, &cam, &light, size);
+        assert_eq!(renderer.render(&mesh, &moved, &cam, &light, size), want, "{size:?}");
+    }
+    renderer.set_texture(&other);
+    assert_eq!(
+        renderer.render(&mesh, &moved, &cam, &light, (80, 80)),
+        render(&mesh, &moved, &other, &cam, &light, (80, 80))
+    );
+}
+
+#[test]
+fn an_empty_texture_renders_white_and_an_empty_image_is_empty() {
+    let mesh = quad(0.0, false);
+    let cam = Camera::facing(Vec3::ZERO, 4.0, 0.8);
+    let img = render(&mesh, &mesh.positions, &Texture::filled(0, 0, [0; 3]), &cam, &flat_light(), (32, 32));
+    assert_eq!(img.get(16, 16), [255, 255, 255]);
+    let old = reference::render(&mesh, &mesh.positions, &Texture::filled(0, 0, [0; 3]), &cam, &flat_light(), (32, 32));
+    assert_eq!(img, old);
+    for size in [(0, 0), (0, 9), (9, 0)] {
+        let img = render(&mesh, &mesh.positions, &two_colour_texture(), &cam, &flat_light(), size);
+        assert_eq!((img.width(), img.height()), size);
+    }
+}
+
+#[test]
+fn triangles_off_the_screen_or_behind_the_camera_are_clipped_or_skipped() {
+    // A quad much larger than the view: clipped to the screen on every side.
+    let mesh = parse_obj("v -50 -50 0\nv 50 -50 0\nv 50 50 0\nv -50 50 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n").unwrap();
+    let cam = Camera::facing(Vec3::ZERO, 4.0, 0.8);
+    let tex = smooth_texture(16, 16);
+    let img = render(&mesh, &mesh.positions, &tex, &cam, &flat_light(), (40, 30));
+    assert!(img.pixels().iter().all(|&p| p != [0, 0, 0]));
+    assert_eq!(img, reference::render(&mesh, &mesh.positions, &tex, &cam, &flat_light(), (40, 30)));
+    // The camera inside the mesh's plane span but the quad behind it: nothing drawn.
+    let behind = Camera { eye: Vec3::new(0.0, 0.0, -1.0), target: Vec3::new(0.0, 0.0, -5.0), ..cam };
+    let img = render(&mesh, &mesh.positions, &tex, &behind, &flat_light(), (40, 30));
+    assert!(img.pixels().iter().all(|&p| p == [0, 0, 0]));
+    // Corners far beyond the fixed-point range, and not a number: skipped, not a panic.
+    let wild = parse_obj("v -1e30 -1 0\nv 1e30 -1 0\nv 0 1 0\nv NaN 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 4 5 6\n");
+    if let Ok(wild) = wild {
+        let img = render(&wild, &wild.positions, &tex, &cam, &flat_light(), (40, 30));
+        assert_eq!((img.width(), img.height()), (40, 30));
+    }
+}

@@ -1,0 +1,139 @@
+//! The texture decoded to linear light once, laid out for bilinear sampling.
+
+use std::fmt;
+
+use glam::Vec4;
+
+use crate::color::float_tables;
+use crate::texture::Texture;
+
+/// A texture in linear light, one `Vec4` (r, g, b, unused) per texel, with one more column and one
+/// more row that repeat the last ones: the four texels of a bilinear sample are then always
+/// `i`, `i + 1`, `i + stride`, `i + stride + 1`, clamped at the edges as the 8-bit texture would be.
+#[derive(Clone, PartialEq)]
+pub(super) struct LinearTexture {
+    texels: Vec<Vec4>,
+    stride: usize,
+    /// Width and height as floats, and the largest texel coordinates.
+    size: [f32; 2],
+    max: [f32; 2],
+}
+
+impl fmt::Debug for LinearTexture {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "LinearTexture({}x{})", self.size[0], self.size[1])
+    }
+}
+
+impl LinearTexture {
+    /// Decodes `texture` (sRGB) to linear light. An empty texture samples as white.
+    pub(super) fn new(texture: &Texture) -> Self {
+        let mut linear = LinearTexture { texels: Vec::new(), stride: 0, size: [0.0; 2], max: [0.0; 2] };
+        linear.set(texture);
+        linear
+    }
+
+    /// Replaces the texels with `texture`'s, reusing the allocation.
+    pub(super) fn set(&mut self, texture: &Texture) {
+        let (decode, _) = float_tables();
+        self.texels.clear();
+        let (w, h) = (texture.width() as usize, texture.height() as usize);
+        if w == 0 || h == 0 {
+            // A 1×1 white texture, padded: every sample is 1.0, as the old renderer gave.
+            self.stride = 2;
+            self.texels.resize(4, Vec4::ONE);
+            self.size = [1.0; 2];
+            self.max = [0.0; 2];
+            return;
+        }
+        // The sampler reaches texels up to MAX_TEXEL + 1 only (a texture over 4 million texels
+        // wide or tall is sampled up to there): those are all that is kept.
+        let (kept_w, kept_h) = (w.min(MAX_TEXEL + 2), h.min(MAX_TEXEL + 2));
+        self.stride = kept_w + 1;
+        self.texels.reserve(self.stride * (kept_h + 1));
+        for row in texture.pixels().chunks_exact(w).take(kept_h) {
+            self.texels.extend(row[..kept_w].iter().map(|p| {
+                Vec4::new(decode[usize::from(p[0])], decode[usize::from(p[1])], decode[usize::from(p[2])], 0.0)
+            }));
+            let last = self.texels[self.texels.len() - 1];
+            self.texels.push(last);
+        }
+        let last_row = self.texels.len() - self.stride;
+        self.texels.extend_from_within(last_row..);
+        self.size = [w as f32, h as f32];
+        self.max = [(w - 1).min(MAX_TEXEL) as f32, (h - 1).min(MAX_TEXEL) as f32];
+    }
+
+    /// Width and height: texture coordinates times these, less ½, are texel positions.
+    pub(super) fn size(&self) -> [f32; 2] {
+        self.size
+    }
+
+    /// The texels and their layout, for a loop that samples many times.
+    #[inline]
+    pub(super) fn view(&self) -> Sampler<'_> {
+        Sampler {
+            texels: &self.texels,
+            stride: u32::try_from(self.stride).expect("at most MAX_TEXEL + 3"),
+            high: Vec4::new(self.max[0], self.max[1], f32::MAX, f32::MAX),
+        }
+    }
+}
+
+/// A borrowed [`LinearTexture`] whose fields a sampling loop keeps in registers.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Sampler<'a> {
+    texels: &'a [Vec4],
+    stride: u32,
+    /// `(width − 1, height − 1, f32::MAX, f32::MAX)`.
+    high: Vec4,
+}
+
+/// 2²³: adding it to a float in `0..2²³` rounds it to an integer, which the low 23 bits of the
+/// sum then hold.
+pub(super) const MAGIC: f32 = (1u32 << 23) as f32;
+
+/// 1.5 · 2²³: adding it to a float in `−2²²..2²²` rounds it to an integer, and the low 22 bits of
+/// the sum hold it if it is not negative.
+const FLOOR_MAGIC: f32 = (3u32 << 22) as f32;
+
+/// The low 22 bits.
+const TEXEL_MASK: u32 = (1 << 22) - 1;
+
+/// The largest texel coordinate the sampler reaches: `FLOOR_MAGIC` rounds exactly below 2²².
+const MAX_TEXEL: usize = (1 << 22) - 1;
+
+/// Half a texel in the two position lanes.
+const HALF: Vec4 = Vec4::new(0.5, 0.5, 0.0, 0.0);
+
+impl Sampler<'_> {
+    /// Bilinear sample in linear light at `p = (x, y, shade, _)`, where `(x, y)` is the texel
+    /// position (`(0, 0)` the centre of the top-left texel), clamped to the edge; also returns
+    /// `shade`, made finite and ≥ 0.
+    ///
+    /// All lanes at once: the position is clamped to the texture (NaN to 0), then split into the
+    /// texel `round(x − ½)` (the floor, except that an exact integer `x` may give `x − 1` with
+    /// weight 1, the same sample to a rounding) and the weight, exactly. The lane `w` of the texel
+    /// is meaningless.
+    #[inline(always)]
+    pub(super) fn sample(&self, p: Vec4) -> (Vec4, f32) {
+        // NaN lanes to 0 (a NaN is unequal to itself): glam's `max` and `min` then agree on every
+        // target, and clamp infinities too. Clamping the texel position to the texture also clamps
+        // `u` and `v` to 0..=1.
+        let at = Vec4::select(p.cmpeq(p), p, Vec4::ZERO);
+        let at = at.max(Vec4::ZERO).min(self.high);
+        let rounded = (at - HALF) + Vec4::new(FLOOR_MAGIC, FLOOR_MAGIC, 0.0, 0.0);
+        let whole = rounded - Vec4::new(FLOOR_MAGIC, FLOOR_MAGIC, 0.0, 0.0);
+        let weight = at - whole;
+        let bits = rounded.to_array().map(f32::to_bits);
+        let (x0, y0) = ((bits[0] & TEXEL_MASK) as usize, (bits[1] & TEXEL_MASK) as usize);
+        // A `u32` stride: `stride + 2` cannot wrap, so one range check covers the four texels.
+        let stride = self.stride as usize;
+        let i = y0 * stride + x0;
+        let quad = &self.texels[i..i + stride + 2];
+        let (tx, ty) = (Vec4::splat(weight.x), Vec4::splat(weight.y));
+        let upper = quad[0] + (quad[1] - quad[0]) * tx;
+        let lower = quad[stride] + (quad[stride + 1] - quad[stride]) * tx;
+        (upper + (lower - upper) * ty, at.z)
+    }
+}
