@@ -81,14 +81,6 @@ pub(super) fn edge_fixed(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
     (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
 }
 
-/// The top-left rule: a pixel exactly on an edge belongs to the triangle only if the edge is a top
-/// or a left edge, so that two triangles sharing it never both draw it.
-#[inline]
-pub(super) fn top_left_edge(from: [i64; 2], to: [i64; 2]) -> bool {
-    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
-    (dy == 0 && dx < 0) || dy > 0
-}
-
 /// One row of the image and of the depth buffer.
 pub(super) type Row<'a> = (&'a mut [[u8; 3]], &'a mut [f32]);
 
@@ -119,8 +111,8 @@ pub(super) struct Scene<'a> {
     pub(super) height: u32,
 }
 
-/// `(⌊n / d⌋, n mod d)` for `d > 0`, exactly: an estimate through `inv_d ≈ 1 / d`, then corrected.
-/// `|n| ≤ 2⁶¹` and `d ≥ 256` keep the estimate within a few units.
+/// `(⌊n / d⌋, n mod d)` for `d > 0`, exactly: an estimate through `inv_d ≈ 1 / d`, then corrected
+/// (a few steps at most while `|n / d| < 2⁵⁴`).
 #[inline]
 fn floor_div(n: i64, d: i64, inv_d: f64) -> (i64, i64) {
     let mut q = (n as f64 * inv_d) as i64;
@@ -139,30 +131,42 @@ fn floor_div(n: i64, d: i64, inv_d: f64) -> (i64, i64) {
 /// A sloped edge walked down the rows: where it crosses each row, exactly, in pixels from the
 /// bounding box's first column.
 ///
-/// With the edge function `e(i) = e₀ + s · i` along a row (bias for the top-left rule included),
-/// the inside is `e(i) > 0`. For `s > 0` that is `i ≥ ⌊−e₀ / s⌋ + 1`; for `s < 0`, `i < −⌊−e₀ / |s|⌋`.
-/// `−e₀` changes by a constant from row to row, so `⌊−e₀ / |s|⌋` and its remainder step by a
-/// constant quotient and remainder, with a carry.
+/// For the edge from `p` down to `q` (`dy = q.y − p.y > 0`, `dx = q.x − p.x`), the line function
+/// `l(x, y) = dy · (x − p.x) − dx · (y − p.y)` is positive right of the line. Along a row, at pixel
+/// `i` from the first column, `l = l₀ + 256 · dy · i`, so the first pixel with `l > 0` is
+/// `⌊−l₀ / (256 · dy)⌋ + 1`; `−l₀` grows by `256 · dx` a row, so the quotient and remainder step by
+/// a constant quotient and remainder, with a carry.
 #[derive(Clone, Copy, Debug)]
 struct Walk {
-    /// `⌊−e₀ / d⌋` on the current row, and the remainder.
+    /// `⌊−l₀ / d⌋` on the current row, and the remainder.
     quotient: i64,
     remainder: i64,
-    /// `|s|`.
+    /// `256 · dy`.
     d: i64,
-    /// The change of `−e₀` per row, divided by `d`: quotient and remainder.
+    /// `256 · dx` divided by `d`: quotient and remainder.
     step_quotient: i64,
     step_remainder: i64,
 }
 
 impl Walk {
-    /// The walk of `edge` from row `y` (`dy` rows below the bounding box's first).
+    /// The walk of the edge from `p` down to `q` (`q` strictly lower), from the row whose centre is
+    /// `row_y`, with the bounding box's first column centred on `column_x` (1/256 pixel).
     #[inline]
-    fn new(edge: &EdgeFn, dy: i64) -> Walk {
-        let d = edge.step_x.abs();
-        let (quotient, remainder) = floor_div(-edge.at(dy), d, edge.inv_d);
-        let (step_quotient, step_remainder) = floor_div(-edge.step_y, d, edge.inv_d);
-        Walk { quotient, remainder, d, step_quotient, step_remainder }
+    fn new(p: [i64; 2], q: [i64; 2], column_x: i64, row_y: i64) -> Walk {
+        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+        let d = dy * SUBPIXEL;
+        let inv_d = 1.0 / d as f64;
+        let l0 = dy * (column_x - p[0]) - dx * (row_y - p[1]);
+        let (quotient, remainder) = floor_div(-l0, d, inv_d);
+        // 1 / dy is 256 / d, exactly.
+        let (step_quotient, step_remainder) = floor_div(dx, dy, inv_d * SUBPIXEL as f64);
+        Walk { quotient, remainder, d, step_quotient, step_remainder: step_remainder * SUBPIXEL }
+    }
+
+    /// The first pixel right of the line on the current row (from the first column).
+    #[inline(always)]
+    fn first_right(&self) -> i64 {
+        self.quotient + 1
     }
 
     /// On to the next row.
@@ -172,27 +176,6 @@ impl Walk {
         let carry = i64::from(remainder >= self.d);
         self.quotient += self.step_quotient + carry;
         self.remainder = remainder - (self.d & -carry);
-    }
-}
-
-/// One edge function of a triangle, oriented so that the inside is positive.
-#[derive(Clone, Copy, Debug)]
-struct EdgeFn {
-    /// At the centre of the bounding box's first pixel, plus 1 for a top or left edge (a pixel
-    /// exactly on it is inside): the inside is then `> 0`.
-    at_origin: i64,
-    /// Change per pixel right and per row down.
-    step_x: i64,
-    step_y: i64,
-    /// `1 / |step_x|`, for [`floor_div`].
-    inv_d: f64,
-}
-
-impl EdgeFn {
-    /// At the first column of the bounding box, `dy` rows down (bias included).
-    #[inline]
-    fn at(&self, dy: i64) -> i64 {
-        self.at_origin + self.step_y * dy
     }
 }
 
@@ -213,18 +196,40 @@ fn last_pixel(f: i64) -> i64 {
 /// Each triangle is drawn in two parts, rows centred above its middle corner and the others: in
 /// each, one edge bounds every row on the left and one on the right, walked down the rows. The third
 /// edge adds nothing there: its line crosses the part's rows outside the triangle, except on the
-/// row through the middle corner, where it meets the other short edge, and the two short edges run
-/// the same way (both down or both up the screen), so they have the same top-left bias and agree
-/// on every pixel of that row.
+/// row through the middle corner, where it meets the other short edge and agrees with it (both run
+/// the same way round the triangle, so the fill rule treats them alike).
+///
+/// The fill rule is the per-pixel test's (`reference.rs`): edges taken round a front face (which
+/// runs down its right edges and up its left ones, right along its top and left along its bottom),
+/// a pixel centred exactly on an edge that runs down, or left, is inside. So a pixel on a right or a
+/// bottom edge is inside, one on a left or a top edge is not, and of two triangles sharing an edge
+/// exactly one draws it.
 pub(super) fn draw(scene: &Scene<'_>, rows: &mut Rows<'_>) {
     let (width, height) = (i64::from(scene.width), i64::from(scene.height));
     let band_rows = i64::from(BAND_ROWS);
     let corner = |v: u32| scene.corners.get(v as usize).filter(|c| c.ok);
     for tri in scene.triangles {
         let (Some(a), Some(b), Some(c)) = (corner(tri[0]), corner(tri[1]), corner(tri[2])) else { continue };
-        let f = [a.fixed, b.fixed, c.fixed];
-        let mut y0 = first_pixel(f[0][1].min(f[1][1]).min(f[2][1])).max(0);
-        let mut y1 = (last_pixel(f[0][1].max(f[1][1]).max(f[2][1])) + 1).min(height);
+        let area = edge_fixed(a.fixed, b.fixed, c.fixed);
+        // Counter-clockwise in model space is clockwise on a y-down screen: negative area is the front.
+        if area >= 0 {
+            continue;
+        }
+        // Corners by height: top, middle, bottom.
+        let (mut top, mut mid, mut bottom) = (a.fixed, b.fixed, c.fixed);
+        if mid[1] < top[1] {
+            (top, mid) = (mid, top);
+        }
+        if bottom[1] < mid[1] {
+            (mid, bottom) = (bottom, mid);
+            if mid[1] < top[1] {
+                (top, mid) = (mid, top);
+            }
+        }
+        // Rows centred at or below the top (strictly below a flat top), at or above the bottom.
+        let flat_top = top[1] == mid[1];
+        let y0 = first_pixel(top[1] + i64::from(flat_top)).max(0);
+        let y1 = (last_pixel(bottom[1]) + 1).min(height);
         if y0 >= y1 {
             continue;
         }
@@ -232,91 +237,36 @@ pub(super) fn draw(scene: &Scene<'_>, rows: &mut Rows<'_>) {
         if !rows.mine[(y0 / band_rows) as usize..=((y1 - 1) / band_rows) as usize].contains(&true) {
             continue;
         }
-        let area = edge_fixed(f[0], f[1], f[2]);
-        // Counter-clockwise in model space is clockwise on a y-down screen: negative area is the front.
-        if area >= 0 {
-            continue;
-        }
-        let x0 = first_pixel(f[0][0].min(f[1][0]).min(f[2][0])).max(0);
-        let x1 = (last_pixel(f[0][0].max(f[1][0]).max(f[2][0])) + 1).min(width);
+        let x0 = first_pixel(a.fixed[0].min(b.fixed[0]).min(c.fixed[0])).max(0);
+        let x1 = (last_pixel(a.fixed[0].max(b.fixed[0]).max(c.fixed[0])) + 1).min(width);
         if x0 >= x1 {
             continue;
         }
         let span = x1 - x0;
-        // The edge functions' origin: the centre of the bounding box's first pixel.
-        let y_origin = y0;
-        let origin = [x0 * SUBPIXEL + SUBPIXEL / 2, y_origin * SUBPIXEL + SUBPIXEL / 2];
-        // Edge k runs between the corners other than k.
-        let ends = [(f[2], f[1]), (f[0], f[2]), (f[1], f[0])];
-        let exact = ends.map(|(from, to)| edge_fixed(from, to, origin));
-        let edges: [EdgeFn; 3] = std::array::from_fn(|k| {
-            let (from, to) = ends[k];
-            let step_x = -(to[1] - from[1]) * SUBPIXEL;
-            EdgeFn {
-                at_origin: exact[k] + i64::from(top_left_edge(from, to)),
-                step_x,
-                step_y: (to[0] - from[0]) * SUBPIXEL,
-                inv_d: if step_x != 0 { 1.0 / step_x.abs() as f64 } else { 0.0 },
-            }
-        });
-        // A horizontal edge limits the rows instead of the spans.
-        for e in &edges {
-            if e.step_x == 0 {
-                let (q, _) = floor_div(-e.at_origin, e.step_y.abs(), 1.0 / e.step_y.abs() as f64);
-                if e.step_y > 0 {
-                    y0 = y0.max(y_origin + q + 1);
-                } else {
-                    y1 = y1.min(y_origin - q);
-                }
-            }
-        }
-        if y0 >= y1 {
-            continue;
-        }
-        // Corners by height: the long edge joins the top and bottom ones, opposite the middle one;
-        // the upper edge is opposite the bottom corner, the lower edge opposite the top one.
-        let mut order = [0, 1, 2];
-        order.sort_by_key(|&k| f[k][1]);
-        let [top, mid, bottom] = order;
-        let (long, upper, lower) = (edges[mid], edges[bottom], edges[top]);
-        // The first row below or through the middle corner; the part above it uses the upper
-        // edge, the part below the lower one (a horizontal edge has no part of its own).
-        let mid_row = if upper.step_x == 0 {
-            y0
-        } else if lower.step_x == 0 {
-            y1
-        } else {
-            first_pixel(f[mid][1]).clamp(y0, y1)
-        };
-        // Attributes as planes over the screen: their value at the bounding box's first pixel
-        // (from the exact barycentrics there) and their change per pixel right and down.
-        let inv_area = 1.0 / -(area as f64);
-        let weight = |e: i64| (e as f64 * inv_area) as f32;
-        let (l, lx, ly) = (exact.map(weight), edges.map(|e| weight(e.step_x)), edges.map(|e| weight(e.step_y)));
-        let (pa, pb, pc) = (a.attr, b.attr, c.attr);
-        let planes = Planes {
-            q: pa * l[0] + pb * l[1] + pc * l[2],
-            dqdx: pa * lx[0] + pb * lx[1] + pc * lx[2],
-            dqdy: pa * ly[0] + pb * ly[1] + pc * ly[2],
-        };
-        let long_left = long.step_x > 0;
-        let mut long_walk = Walk::new(&long, y0 - y_origin);
-        let strip = Strip { planes: &planes, x0, y_origin, span };
+        let (column_x, row_y) = (x0 * SUBPIXEL + SUBPIXEL / 2, y0 * SUBPIXEL + SUBPIXEL / 2);
+        // The long edge (top to bottom) bounds the rows on the left if the middle corner is right
+        // of it; the short edges, upper (top to middle) and lower (middle to bottom), the other side.
+        let long_left = edge_fixed(top, bottom, mid) < 0;
+        // The first row centred at or below the middle corner (none for a flat bottom, whose
+        // lower edge is horizontal: the upper edge bounds every row).
+        let mid_row = if mid[1] == bottom[1] { y1 } else { first_pixel(mid[1]).clamp(y0, y1) };
+        let strip = Strip { planes: Planes::new(a, b, c, area, [column_x, row_y]), x0, y0, span };
+        let mut long = Walk::new(top, bottom, column_x, row_y);
         let mut run = |ys: Range<i64>, mut short: Walk| {
-            let (left, right) = if long_left { (&mut long_walk, &mut short) } else { (&mut short, &mut long_walk) };
+            let (left, right) = if long_left { (&mut long, &mut short) } else { (&mut short, &mut long) };
             strip.draw(scene, rows, ys, left, right);
         };
         if y0 < mid_row {
-            run(y0..mid_row, Walk::new(&upper, y0 - y_origin));
+            run(y0..mid_row, Walk::new(top, mid, column_x, row_y));
         }
         if mid_row < y1 {
-            run(mid_row..y1, Walk::new(&lower, mid_row - y_origin));
+            run(mid_row..y1, Walk::new(mid, bottom, column_x, mid_row * SUBPIXEL + SUBPIXEL / 2));
         }
     }
 }
 
-/// The attributes of a triangle as planes over the screen: at the bounding box's first pixel, and
-/// their change per pixel right and per row down.
+/// The attributes of a triangle as planes over the screen: at the centre of the bounding box's
+/// first pixel, and their change per pixel right and per row down.
 #[derive(Clone, Copy, Debug)]
 struct Planes {
     q: Vec4,
@@ -324,33 +274,52 @@ struct Planes {
     dqdy: Vec4,
 }
 
+impl Planes {
+    /// The planes through the attributes of `a`, `b` and `c` (`area` = `edge_fixed(a, b, c)`,
+    /// not 0), evaluated from `origin` (1/256 pixel).
+    #[inline]
+    fn new(a: &Corner, b: &Corner, c: &Corner, area: i64, origin: [i64; 2]) -> Planes {
+        let [dx1, dy1] = [b.fixed[0] - a.fixed[0], b.fixed[1] - a.fixed[1]];
+        let [dx2, dy2] = [c.fixed[0] - a.fixed[0], c.fixed[1] - a.fixed[1]];
+        // Per pixel: the corners are in 1/256 pixel.
+        let inv = SUBPIXEL as f64 / area as f64;
+        let coefficient = |v: i64| (v as f64 * inv) as f32;
+        let (d1, d2) = (b.attr - a.attr, c.attr - a.attr);
+        let dqdx = d1 * coefficient(dy2) + d2 * coefficient(-dy1);
+        let dqdy = d1 * coefficient(-dx2) + d2 * coefficient(dx1);
+        let to_pixels = 1.0 / SUBPIXEL as f32;
+        let (ox, oy) = ((origin[0] - a.fixed[0]) as f32 * to_pixels, (origin[1] - a.fixed[1]) as f32 * to_pixels);
+        Planes { q: a.attr + dqdx * ox + dqdy * oy, dqdx, dqdy }
+    }
+}
+
 /// Rows of one triangle between one left and one right edge.
 #[derive(Clone, Copy, Debug)]
-struct Strip<'p> {
-    planes: &'p Planes,
-    /// The bounding box's first column and first row.
+struct Strip {
+    planes: Planes,
+    /// The bounding box's first column, and the row the planes start from.
     x0: i64,
-    y_origin: i64,
+    y0: i64,
     /// The bounding box's width: every span lies within `0..span` from `x0`.
     span: i64,
 }
 
-impl Strip<'_> {
+impl Strip {
     /// Draws the rows `ys`; `left` and `right` are the walks of the edges bounding them, on the first
     /// row, and are left on the row after the last.
     #[inline(never)]
     fn draw(&self, scene: &Scene<'_>, rows: &mut Rows<'_>, ys: Range<i64>, left: &mut Walk, right: &mut Walk) {
-        let planes = *self.planes;
+        let planes = self.planes;
         for y in ys {
-            let lo = (left.quotient + 1).max(0);
-            let hi = (-right.quotient).min(self.span);
+            let lo = left.first_right().max(0);
+            let hi = right.first_right().min(self.span);
             left.step();
             right.step();
             if lo >= hi {
                 continue;
             }
             let Some((pixels, depths)) = rows.rows.get_mut(y as usize).and_then(Option::as_mut) else { continue };
-            let q = planes.q + planes.dqdy * (y - self.y_origin) as f32 + planes.dqdx * lo as f32;
+            let q = planes.q + planes.dqdy * (y - self.y0) as f32 + planes.dqdx * lo as f32;
             let (from_x, to_x) = ((self.x0 + lo) as usize, (self.x0 + hi) as usize);
             shade_span(scene, &mut depths[from_x..to_x], &mut pixels[from_x..to_x], q, planes.dqdx);
         }
