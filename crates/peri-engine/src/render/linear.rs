@@ -75,7 +75,7 @@ impl LinearTexture {
         Sampler {
             texels: &self.texels,
             stride: u32::try_from(self.stride).expect("at most MAX_TEXEL + 3"),
-            high: Vec4::new(self.max[0], self.max[1], f32::MAX, f32::MAX),
+            high: self.max,
         }
     }
 }
@@ -85,8 +85,8 @@ impl LinearTexture {
 pub(super) struct Sampler<'a> {
     texels: &'a [Vec4],
     stride: u32,
-    /// `(width − 1, height − 1, f32::MAX, f32::MAX)`.
-    high: Vec4,
+    /// The largest texel coordinates, `width − 1` and `height − 1`.
+    high: [f32; 2],
 }
 
 /// 2²³: adding it to a float in `0..2²³` rounds it to an integer, which the low 23 bits of the
@@ -103,37 +103,49 @@ const TEXEL_MASK: u32 = (1 << 22) - 1;
 /// The largest texel coordinate the sampler reaches: `FLOOR_MAGIC` rounds exactly below 2²².
 const MAX_TEXEL: usize = (1 << 22) - 1;
 
-/// Half a texel in the two position lanes.
-const HALF: Vec4 = Vec4::new(0.5, 0.5, 0.0, 0.0);
-
 impl Sampler<'_> {
-    /// Bilinear sample in linear light at `p = (x, y, shade, _)`, where `(x, y)` is the texel
-    /// position (`(0, 0)` the centre of the top-left texel), clamped to the edge; also returns
-    /// `shade`, made finite and ≥ 0.
+    /// Four pixels' texel positions `(x, y)` (`(0, 0)` the centre of the top-left texel), one
+    /// lane each, clamped to the texture and split into texels and bilinear weights, the weights
+    /// multiplied by `scale`, for [`Sampler::fetch`].
     ///
-    /// All lanes at once: the position is clamped to the texture (NaN to 0), then split into the
-    /// texel `round(x − ½)` (the floor, except that an exact integer `x` may give `x − 1` with
-    /// weight 1, the same sample to a rounding) and the weight, exactly. The lane `w` of the texel
-    /// is meaningless.
+    /// A position is clamped to the texture (NaN to 0: glam's `max` and `min` then agree on every
+    /// target, and clamp infinities too; clamping the position also clamps `u` and `v` to 0..=1),
+    /// then split into the texel `round(x − ½)` (the floor, except that an exact integer `x` may give
+    /// `x − 1` with weight 1, the same sample to a rounding) and the weight, exactly.
     #[inline(always)]
-    pub(super) fn sample(&self, p: Vec4) -> (Vec4, f32) {
-        // NaN lanes to 0 (a NaN is unequal to itself): glam's `max` and `min` then agree on every
-        // target, and clamp infinities too. Clamping the texel position to the texture also clamps
-        // `u` and `v` to 0..=1.
-        let at = Vec4::select(p.cmpeq(p), p, Vec4::ZERO);
-        let at = at.max(Vec4::ZERO).min(self.high);
-        let rounded = (at - HALF) + Vec4::new(FLOOR_MAGIC, FLOOR_MAGIC, 0.0, 0.0);
-        let whole = rounded - Vec4::new(FLOOR_MAGIC, FLOOR_MAGIC, 0.0, 0.0);
-        let weight = at - whole;
-        let bits = rounded.to_array().map(f32::to_bits);
-        let (x0, y0) = ((bits[0] & TEXEL_MASK) as usize, (bits[1] & TEXEL_MASK) as usize);
+    pub(super) fn positions(&self, x: Vec4, y: Vec4, scale: Vec4) -> Positions {
+        let split = |v: Vec4, high: f32| {
+            let v = Vec4::select(v.cmpeq(v), v, Vec4::ZERO).max(Vec4::ZERO).min(Vec4::splat(high));
+            let rounded = (v - Vec4::splat(0.5)) + Vec4::splat(FLOOR_MAGIC);
+            let weight = v - (rounded - Vec4::splat(FLOOR_MAGIC));
+            (rounded.to_array().map(|r| r.to_bits() & TEXEL_MASK), weight)
+        };
+        let (x0, tx) = split(x, self.high[0]);
+        let (y0, ty) = split(y, self.high[1]);
+        let (sx, sy) = (Vec4::ONE - tx, Vec4::ONE - ty);
+        let (top, bottom) = (sy * scale, ty * scale);
+        let weights = [sx * top, tx * top, sx * bottom, tx * bottom].map(|w| w.to_array());
+        Positions { x0, y0, weights }
+    }
+
+    /// The bilinear sample in linear light at texel `(x0, y0)` with weights (top-left, top-right,
+    /// bottom-left, bottom-right) from [`Sampler::positions`]. The lane `w` is meaningless.
+    #[inline(always)]
+    pub(super) fn fetch(&self, x0: u32, y0: u32, weights: [f32; 4]) -> Vec4 {
         // A `u32` stride: `stride + 2` cannot wrap, so one range check covers the four texels.
         let stride = self.stride as usize;
-        let i = y0 * stride + x0;
+        let i = y0 as usize * stride + x0 as usize;
         let quad = &self.texels[i..i + stride + 2];
-        let (tx, ty) = (Vec4::splat(weight.x), Vec4::splat(weight.y));
-        let upper = quad[0] + (quad[1] - quad[0]) * tx;
-        let lower = quad[stride] + (quad[stride + 1] - quad[stride]) * tx;
-        (upper + (lower - upper) * ty, at.z)
+        let w = weights.map(Vec4::splat);
+        (quad[0] * w[0] + quad[1] * w[1]) + (quad[stride] * w[2] + quad[stride + 1] * w[3])
     }
+}
+
+/// Four pixels' texels and bilinear weights, from [`Sampler::positions`].
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Positions {
+    pub(super) x0: [u32; 4],
+    pub(super) y0: [u32; 4],
+    /// Per corner (top-left, top-right, bottom-left, bottom-right), per lane.
+    pub(super) weights: [[f32; 4]; 4],
 }

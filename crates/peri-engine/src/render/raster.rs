@@ -310,6 +310,8 @@ impl Strip {
     #[inline(never)]
     fn draw(&self, scene: &Scene<'_>, rows: &mut Rows<'_>, ys: Range<i64>, left: &mut Walk, right: &mut Walk) {
         let planes = self.planes;
+        let d = planes.dqdx;
+        let dq = [Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z), Vec4::splat(d.w)];
         for y in ys {
             let lo = left.first_right().max(0);
             let hi = right.first_right().min(self.span);
@@ -321,36 +323,52 @@ impl Strip {
             let Some((pixels, depths)) = rows.rows.get_mut(y as usize).and_then(Option::as_mut) else { continue };
             let q = planes.q + planes.dqdy * (y - self.y0) as f32 + planes.dqdx * lo as f32;
             let (from_x, to_x) = ((self.x0 + lo) as usize, (self.x0 + hi) as usize);
-            shade_span(scene, &mut depths[from_x..to_x], &mut pixels[from_x..to_x], q, planes.dqdx);
+            shade_span(scene, &mut depths[from_x..to_x], &mut pixels[from_x..to_x], q, &dq);
         }
     }
 }
 
 /// Depth-tests, samples, lights and writes one span; `q` is the attributes' value at its first
-/// pixel, `dq` their change per pixel.
+/// pixel, `dq` their change per pixel, each lane splatted (`dq[k]` is `dq.k` in every lane).
+///
+/// Four pixels at a time, a lane each: the perspective divide, the texel positions and the bilinear
+/// weights times the shade (lanes past the span's end are computed and ignored); then per pixel
+/// the depth test, the four texels and the encode. Each pixel's values are those of `q + dq · i`,
+/// computed alike whatever lane it falls in.
 #[inline(always)]
-fn shade_span(scene: &Scene<'_>, depth: &mut [f32], pixels: &mut [[u8; 3]], q: Vec4, dq: Vec4) {
+fn shade_span(scene: &Scene<'_>, depth: &mut [f32], pixels: &mut [[u8; 3]], q: Vec4, dq: &[Vec4; 4]) {
     let (encode, texture) = (scene.encode, scene.texture);
-    let mut fi = 0.0f32;
-    for (d, px) in depth.iter_mut().zip(pixels.iter_mut()) {
-        let qi = q + dq * fi;
-        fi += 1.0;
-        if qi.w > *d {
-            *d = qi.w;
-            let (texel, shade) = texture.sample(qi * (1.0 / qi.w));
-            *px = encode_rgb(encode, texel * shade);
+    let q = [Vec4::splat(q.x), Vec4::splat(q.y), Vec4::splat(q.z), Vec4::splat(q.w)];
+    let mut i = Vec4::new(0.0, 1.0, 2.0, 3.0);
+    for (depth, pixels) in depth.chunks_mut(4).zip(pixels.chunks_mut(4)) {
+        let w = q[3] + dq[3] * i;
+        let r = Vec4::ONE / w;
+        let x = (q[0] + dq[0] * i) * r;
+        let y = (q[1] + dq[1] * i) * r;
+        let s = (q[2] + dq[2] * i) * r;
+        i += Vec4::splat(4.0);
+        // Finite and ≥ 0 (NaN to 0), and scaled to the encode table's 0..=65535.
+        let s = Vec4::select(s.cmpeq(s), s, Vec4::ZERO).max(Vec4::ZERO) * ENCODE_MAX as f32;
+        let s = s.min(Vec4::splat(f32::MAX));
+        let at = texture.positions(x, y, s);
+        let w = w.to_array();
+        for (j, (d, px)) in depth.iter_mut().zip(pixels.iter_mut()).enumerate() {
+            if w[j] > *d {
+                *d = w[j];
+                let weights = [at.weights[0][j], at.weights[1][j], at.weights[2][j], at.weights[3][j]];
+                *px = encode_rgb(encode, texture.fetch(at.x0[j], at.y0[j], weights));
+            }
         }
     }
 }
 
-/// Linear light to 8-bit sRGB, three channels: each clamped to 0..=1 and scaled to the encode
-/// table's 0..=65535, rounded to the nearest index by adding 2²³.
+/// Linear light, already scaled to the encode table's 0..=65535 (through the shade), to 8-bit sRGB,
+/// three channels: each clamped to 65535 and rounded to the nearest index by adding 2²³.
 #[inline(always)]
 fn encode_rgb(encode: &[u8; ENCODE_LEN], c: Vec4) -> [u8; 3] {
-    // `c` is finite and ≥ 0 (a texel times a finite shade ≥ 0): glam's `max`/`min` then agree
-    // on every target.
-    let c = c.max(Vec4::ZERO).min(Vec4::ONE);
-    let k = (c * ENCODE_MAX as f32 + Vec4::splat(MAGIC)).to_array();
+    // `c` is ≥ 0 and not NaN (texels times finite weights ≥ 0, summed; at most +∞): glam's `min`
+    // then agrees on every target.
+    let k = (c.min(Vec4::splat(ENCODE_MAX as f32)) + Vec4::splat(MAGIC)).to_array();
     let index = |v: f32| (v.to_bits() & ENCODE_MAX as u32) as usize;
     [encode[index(k[0])], encode[index(k[1])], encode[index(k[2])]]
 }
