@@ -174,9 +174,14 @@ impl Renderer {
         (width, height): (u32, u32),
     ) -> Texture {
         let len = width as usize * height as usize;
-        let mut pixels = vec![lighting.background; len];
         if len == 0 {
-            return Texture::from_pixels(width, height, pixels).expect("the pixel count is width × height");
+            return Texture::from_pixels(width, height, Vec::new()).expect("the pixel count is width × height");
+        }
+        // The background: one row, then copies of it.
+        let mut pixels = Vec::with_capacity(len);
+        pixels.resize(width as usize, lighting.background);
+        while pixels.len() < len {
+            pixels.extend_from_within(..(len - pixels.len()).min(pixels.len()));
         }
         self.depth.clear();
         self.depth.resize(len, f32::NEG_INFINITY);

@@ -67,12 +67,18 @@ impl Corner {
         }
         let iw = 1.0 / clip.w;
         let (tx, ty) = (uv.x * texels[0] - 0.5, (1.0 - uv.y) * texels[1] - 0.5);
-        Corner {
-            fixed: [x.round() as i64, y.round() as i64],
-            attr: Vec4::new(tx * iw, ty * iw, shade * iw, iw),
-            ok: true,
-        }
+        Corner { fixed: [round(x), round(y)], attr: Vec4::new(tx * iw, ty * iw, shade * iw, iw), ok: true }
     }
+}
+
+/// `x.round()` (half away from zero) for `|x| < 2²⁹`, without a call to libm: the truncation, and
+/// one more away from zero if the fraction is a half or more (exact: below 2²³ the fraction is
+/// exactly representable, above it `x` has none).
+#[inline]
+pub(super) fn round(x: f32) -> i64 {
+    let t = x as i64;
+    let fraction = x - t as f32;
+    t + i64::from(fraction >= 0.5) - i64::from(fraction <= -0.5)
 }
 
 /// Twice the signed area of `(a, b, p)`, exactly, in 1/256-pixel units.

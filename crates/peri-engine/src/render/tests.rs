@@ -321,3 +321,20 @@ fn triangles_off_the_screen_or_behind_the_camera_are_clipped_or_skipped() {
         assert_eq!((img.width(), img.height()), (40, 30));
     }
 }
+
+#[test]
+fn snapping_rounds_as_f32_round_does() {
+    let mut seed = 7u64;
+    let mut values = vec![0.0, -0.0, 0.49999997, 0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 8388607.5, -8388607.5, 8388609.0];
+    for _ in 0..20_000 {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        // Magnitudes from 2⁻⁴ to 2²⁹, both signs, and the halves around them.
+        let magnitude = 2f32.powi((seed >> 59) as i32 - 4 + ((seed >> 40) % 2) as i32);
+        let x = ((seed >> 8) as u32 as f32 / u32::MAX as f32 * 2.0 - 1.0) * magnitude;
+        let half = x.trunc() + 0.5f32.copysign(x);
+        values.extend([x, half, half.next_up(), half.next_down()]);
+    }
+    for v in values.into_iter().filter(|v| v.abs() < (1u32 << 29) as f32) {
+        assert_eq!(raster::round(v), v.round() as i64, "{v}");
+    }
+}
