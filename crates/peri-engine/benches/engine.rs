@@ -1,6 +1,7 @@
 //! `cargo bench -p peri-engine`: deforming a 6 000-position model with every FAP set (target 100 µs
 //! on one core), composing a 1024×1024 texture with six active PERIs (target 1 ms), rendering a
-//! 512×512 frame (target 6 ms), and building one PERI.
+//! 512×512 frame on one thread (target 6 ms, for a kept `Renderer` drawing a steady-state frame;
+//! the one-shot `render` also decodes the texture), and building one PERI.
 
 use std::hint::black_box;
 
@@ -74,8 +75,8 @@ fn benches(c: &mut Criterion) {
     let camera = Camera::facing(glam::Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
     basis.deform(&model.mesh.positions, &every, &mut moved);
     // A player renders many frames with one texture: a kept `Renderer` (texture decoded to linear
-    // light once, buffers reused) drawing a steady-state frame. The one-shot `render` function also
-    // decodes the texture every call.
+    // light once, buffers reused, one thread) drawing a steady-state frame. The one-shot `render`
+    // function also decodes the 512×512 texture every call.
     let mut renderer = Renderer::new(&face_texture);
     c.bench_function("render 512x512 (Renderer, steady state)", |b| {
         b.iter(|| renderer.render(&model.mesh, black_box(&moved), &camera, &Lighting::default(), (512, 512)))

@@ -10,9 +10,10 @@
 //! walked down the rows exactly (no pixel of the bounding box is tested); the attributes are planes
 //! over the screen, evaluated at the span's first pixel and stepped along it; the depth is `1 / w`,
 //! interpolated with the attributes (it orders surfaces as the NDC depth does, being an affine
-//! function of it, and is more precise in `f32`); and the texture is decoded to linear light once,
-//! laid out so that a bilinear sample is four loads. [`Renderer`] keeps that texture and the
-//! buffers between frames; [`render`] is the one-shot form.
+//! function of it, and is more precise in `f32`); the perspective divide, texel positions and
+//! bilinear weights are computed four pixels at a time, one SIMD lane each; and the texture is
+//! decoded to linear light once, laid out so that a bilinear sample is four loads. [`Renderer`]
+//! keeps that texture and the buffers between frames; [`render`] is the one-shot form.
 //!
 //! Everything is plain `f32`/integer arithmetic in a fixed order (no fused multiply-adds, no
 //! platform-dependent NaN handling), so the same inputs give the same pixels on any machine. With
