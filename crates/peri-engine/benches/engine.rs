@@ -1,6 +1,7 @@
 //! `cargo bench -p peri-engine`: deforming a 6 000-position model with every FAP set (target 100 µs
 //! on one core), composing a 1024×1024 texture with six active PERIs (target 1 ms), rendering a
-//! 512×512 frame (target 6 ms), and building one PERI.
+//! 512×512 frame on one thread (target 6 ms, for a kept `Renderer` drawing a steady-state frame;
+//! the one-shot `render` also decodes the texture), and building one PERI.
 
 use std::hint::black_box;
 
@@ -9,7 +10,7 @@ use fap_codec::FapFrame;
 use peri_engine::deform::{DeformationBasis, RegionMap};
 use peri_engine::model::synthetic::flat_face;
 use peri_engine::peri::builder::{BuildRegion, build_ratio};
-use peri_engine::render::{Camera, Lighting, render};
+use peri_engine::render::{Camera, Lighting, Renderer, render};
 use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
 
 fn skin(w: u32, h: u32) -> Texture {
@@ -73,7 +74,14 @@ fn benches(c: &mut Criterion) {
     let face_texture = skin(512, 512);
     let camera = Camera::facing(glam::Vec3::new(0.0, 4.0, 0.0), 24.0, 0.9);
     basis.deform(&model.mesh.positions, &every, &mut moved);
-    c.bench_function("render 512x512", |b| {
+    // A player renders many frames with one texture: a kept `Renderer` (texture decoded to linear
+    // light once, buffers reused, one thread) drawing a steady-state frame. The one-shot `render`
+    // function also decodes the 512×512 texture every call.
+    let mut renderer = Renderer::new(&face_texture);
+    c.bench_function("render 512x512 (Renderer, steady state)", |b| {
+        b.iter(|| renderer.render(&model.mesh, black_box(&moved), &camera, &Lighting::default(), (512, 512)))
+    });
+    c.bench_function("render 512x512 (render(), texture decoded per call)", |b| {
         b.iter(|| render(&model.mesh, black_box(&moved), &face_texture, &camera, &Lighting::default(), (512, 512)))
     });
     let neutral = skin(256, 256);
