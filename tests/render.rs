@@ -292,16 +292,30 @@ fn difference(a: &image::RgbImage, b: &image::RgbImage) -> (f64, f64) {
     (off as f64 / n as f64, sum as f64 / (3 * n) as f64)
 }
 
-/// Golden images: each frame of `tests/fixtures/golden.fap` on the embedded face at 160 × 160,
-/// with PERIs, against `tests/golden/frame_N.png`. Tolerance: at most 0.5 % of pixels may have a
-/// channel off by more than 2 levels, and the mean channel difference at most 0.25 levels — room
-/// for a last-bit difference in a platform's `sin`/`cos` to flip a pixel on a triangle's edge,
-/// none for a real change. `FACECAST_BLESS=1 cargo test --test render golden` rewrites them.
+/// The golden-image tolerance: at most 0.1 % of pixels may have a channel off by more than 2
+/// levels, and the mean channel difference may be at most 0.05 levels — room for a last-bit
+/// difference in a platform's `sin`/`cos` to flip a few pixels on a triangle's edge, none for a real
+/// change (leaving out the PERIs of the smile or the surprise exceeds it; a test below checks).
+fn within_tolerance((off, mean): (f64, f64)) -> bool {
+    off <= 0.001 && mean <= 0.05
+}
+
+fn render_fixture(dir: &Path, extra: &[&str]) {
+    let fixture = fixture();
+    let mut args = vec!["render", &fixture, "--out", dir.to_str().unwrap(), "--size", "160"];
+    args.extend_from_slice(extra);
+    ok(&args);
+}
+
+/// Golden images: each frame of `tests/fixtures/golden.fap` (neutral, smile, surprise, frown with
+/// a head turn, eyes closed with a head tilt) on the embedded face at 160 × 160, with PERIs,
+/// against `tests/golden/frame_N.png`, within [`within_tolerance`].
+/// `FACECAST_BLESS=1 cargo test --test render golden` rewrites them; look at them before committing.
 #[test]
 fn golden_images_match() {
     let golden = root().join("tests/golden");
     let dir = temp_dir("golden");
-    ok(&["render", &fixture(), "--out", dir.to_str().unwrap(), "--size", "160"]);
+    render_fixture(&dir, &[]);
     let bless = std::env::var_os("FACECAST_BLESS").is_some();
     let mut failures = Vec::new();
     for i in 0..5 {
@@ -313,10 +327,13 @@ fn golden_images_match() {
             std::fs::copy(&got, &want).unwrap();
             continue;
         }
-        let (off, mean) = difference(&rgb(&got), &rgb(&want));
-        if off > 0.005 || mean > 0.25 {
-            failures
-                .push(format!("{name}: {:.2} % of pixels off by more than 2, mean difference {mean:.3}", off * 100.0));
+        let d = difference(&rgb(&got), &rgb(&want));
+        if !within_tolerance(d) {
+            failures.push(format!(
+                "{name}: {:.3} % of pixels off by more than 2, mean difference {:.3}",
+                d.0 * 100.0,
+                d.1
+            ));
         }
     }
     assert!(
@@ -325,5 +342,19 @@ fn golden_images_match() {
         failures.join("\n"),
         dir.display()
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The tolerance is tight enough to see the PERIs: without them, the smile (frame 1) and the
+/// surprise (frame 2) fall outside it.
+#[test]
+fn the_golden_tolerance_sees_the_peris() {
+    let dir = temp_dir("golden-no-peri");
+    render_fixture(&dir, &["--no-peri"]);
+    for i in [1, 2] {
+        let name = format!("frame_{i:05}.png");
+        let d = difference(&rgb(&dir.join(&name)), &rgb(&root().join("tests/golden").join(&name)));
+        assert!(!within_tolerance(d), "{name} without PERIs is within the golden tolerance: {d:?}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -13,7 +13,7 @@ use crate::deform::DeformationBasis;
 use crate::face::Face;
 use crate::model::ModelError;
 use crate::peri::compose::{Blend, Composer};
-use crate::render::{Camera, Lighting, render};
+use crate::render::{Camera, Lighting, Renderer};
 use crate::texture::Texture;
 
 /// How to draw a frame.
@@ -41,6 +41,10 @@ pub struct Player {
     peris: Vec<crate::peri::Peri>,
     composer: Composer,
     composed: Texture,
+    /// Draws with the face's own texture.
+    plain: Renderer,
+    /// Draws with the composed texture, replaced each frame PERIs are drawn.
+    with_peris: Renderer,
     positions: Vec<Vec3>,
     camera: Camera,
     lighting: Lighting,
@@ -52,12 +56,16 @@ impl Player {
         let basis = face.basis()?;
         let camera = Player::framing(&face);
         let composed = face.texture.clone();
+        let plain = Renderer::new(&face.texture);
+        let with_peris = Renderer::new(&face.texture);
         Ok(Player {
             peris: face.peri_list(),
             face,
             basis,
             composer: Composer::new(),
             composed,
+            plain,
+            with_peris,
             positions: Vec::new(),
             camera,
             lighting: Lighting::default(),
@@ -109,12 +117,13 @@ impl Player {
     pub fn draw(&mut self, frame: &FapFrame, options: &DrawOptions) -> Texture {
         let frame = self.animated_part(frame);
         self.basis.deform(&self.face.model.mesh.positions, &frame, &mut self.positions);
-        let texture = if options.peris && !self.peris.is_empty() {
+        let mesh = &self.face.model.mesh;
+        if options.peris && !self.peris.is_empty() {
             self.composer.compose(&self.face.texture, &mut self.composed, &self.peris, &frame, options.blend);
-            &self.composed
+            self.with_peris.set_texture(&self.composed);
+            self.with_peris.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
         } else {
-            &self.face.texture
-        };
-        render(&self.face.model.mesh, &self.positions, texture, &self.camera, &self.lighting, options.size)
+            self.plain.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
+        }
     }
 }
