@@ -11,7 +11,7 @@ use peri_engine::deform::{DeformationBasis, RegionMap};
 use peri_engine::model::synthetic::flat_face;
 use peri_engine::peri::builder::{BuildRegion, build_ratio};
 use peri_engine::render::{Camera, Lighting, Renderer, render};
-use peri_engine::{Blend, Composer, DrivingFap, Peri, RatioImage, Rect, Texture};
+use peri_engine::{Blend, Composer, DrawOptions, DrivingFap, Face, Peri, Player, RatioImage, Rect, Texture};
 
 fn skin(w: u32, h: u32) -> Texture {
     let mut t = Texture::filled(w, h, [0, 0, 0]);
@@ -90,6 +90,20 @@ fn benches(c: &mut Criterion) {
     let region = BuildRegion { rect: Rect::new(20, 20, 200, 120), keep: vec![Rect::new(80, 60, 80, 30)], ring: 2 };
     c.bench_function("build a 200x120 PERI", |b| {
         b.iter(|| build_ratio(black_box(&neutral), &expressive, &region).unwrap())
+    });
+
+    // A whole frame of the default face folder: deform, compose its PERIs, render 512 × 512.
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/synthetic");
+    let face = std::sync::Arc::new(Face::load_dir(dir).expect("the default face folder loads"));
+    let mut player = Player::new(face).unwrap();
+    let mut smile = FapFrame::default();
+    for (fap, value) in [(3, 200), (31, 100), (32, 100), (41, 80), (42, 80), (53, 60), (54, 60), (59, 110), (60, 110)] {
+        smile.set(fap, value);
+    }
+    smile.set(49, 15_000);
+    let options = DrawOptions::default();
+    c.bench_function("play a frame of assets/faces/synthetic with PERIs, 512x512", |b| {
+        b.iter(|| player.draw(black_box(&smile), &options))
     });
 }
 
