@@ -72,18 +72,28 @@ impl Player {
         })
     }
 
-    /// A camera in front of the face (+z) that shows its whole rest mesh with a margin, looking at
-    /// the centre of its bounding box.
+    /// A camera in front of the face (+z) framing the face itself, as a portrait: the box of its
+    /// feature points on the face's surface (the tongue, 6.x, and the neck pivot, 7.1, lie inside
+    /// the head and are left out), grown by half, with room above for the forehead. A face
+    /// without such points is framed by its whole mesh.
     pub fn framing(face: &Face) -> Camera {
-        let points = &face.model.mesh.positions;
+        let surface: Vec<Vec3> = face
+            .model
+            .feature_points
+            .iter()
+            .filter(|(p, _)| !matches!(p.group, 6 | 7))
+            .map(|(_, &v)| face.model.mesh.positions[v as usize])
+            .collect();
+        let points = if surface.len() >= 2 { &surface } else { &face.model.mesh.positions };
         let (lo, hi) =
             points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
         let (lo, hi) = if points.is_empty() { (Vec3::splat(-1.0), Vec3::ONE) } else { (lo, hi) };
-        let centre = (lo + hi) * 0.5;
-        let half = ((hi.x - lo.x).max(hi.y - lo.y) * 0.5).max(f32::MIN_POSITIVE);
+        let size = (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+        // The feature points stop at the brows: shift up by a tenth of their height for the forehead.
+        let centre = Vec3::new((lo.x + hi.x) * 0.5, (lo.y + hi.y) * 0.5 + size.y * 0.1, (lo.z + hi.z) * 0.5);
+        let half = size.x.max(size.y) * 0.5 * 1.5;
         let fov = 0.5f32;
-        // Room for a head turn: 12 % margin around the larger side.
-        let distance = half * 1.12 / (fov * 0.5).tan() + (hi.z - centre.z);
+        let distance = half / (fov * 0.5).tan() + (hi.z - centre.z);
         Camera::facing(centre, distance, fov)
     }
 
@@ -125,5 +135,55 @@ impl Player {
         } else {
             self.plain.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn player() -> Player {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/synthetic");
+        Player::new(Arc::new(Face::load_dir(dir).unwrap())).unwrap()
+    }
+
+    fn options(peris: bool) -> DrawOptions {
+        DrawOptions { size: (96, 96), peris, ..DrawOptions::default() }
+    }
+
+    #[test]
+    fn a_neutral_frame_looks_the_same_with_and_without_peris() {
+        let mut p = player();
+        let neutral = FapFrame::default();
+        assert_eq!(p.draw(&neutral, &options(true)), p.draw(&neutral, &options(false)));
+        let mut frown = FapFrame::default();
+        for (fap, v) in [(31, -80), (32, -80), (37, 80), (38, 80)] {
+            frown.set(fap, v);
+        }
+        assert_ne!(p.draw(&frown, &options(true)), p.draw(&frown, &options(false)), "the glabella PERI shows");
+        // And goes away again: composition rewrites its rectangles every frame.
+        assert_eq!(p.draw(&neutral, &options(true)), p.draw(&neutral, &options(false)));
+    }
+
+    #[test]
+    fn the_camera_frames_the_face_centred() {
+        let p = player();
+        let nose = p.face().model.point(fap_codec::FeaturePoint::new(9, 15)).unwrap();
+        let clip = p.camera().view_projection(1.0) * nose.extend(1.0);
+        let (x, y) = (clip.x / clip.w, clip.y / clip.w);
+        assert!(x.abs() < 0.05 && y.abs() < 0.5, "the nose base at ({x}, {y}) in NDC");
+    }
+
+    #[test]
+    fn faps_the_face_does_not_animate_are_dropped() {
+        let mut p = player();
+        let mut face = (*p.face).clone();
+        face.animates.set(3, false);
+        p.face = Arc::new(face);
+        let mut frame = FapFrame::default();
+        frame.set(3, 400);
+        frame.set(4, 20);
+        let part = p.animated_part(&frame);
+        assert_eq!((part.get(3), part.get(4)), (None, Some(20)));
     }
 }
