@@ -358,3 +358,23 @@ fn the_golden_tolerance_sees_the_peris() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_linear_blend_differs_from_the_exponent_at_half_strength_only() {
+    let dir = temp_dir("blend");
+    let mask = (1..=68).map(|n| if (31..=36).contains(&n) { "1" } else { "0" }).collect::<Vec<_>>().join(" ");
+    let fap = dir.join("brows.fap");
+    // The forehead PERI's Fmax is 150: 75 is half strength, 150 full.
+    std::fs::write(&fap, format!("2.1 brows 25 2\n{mask}\n0 75 75 75 75 75 75\n{mask}\n1 150 150 150 150 150 150\n"))
+        .unwrap();
+    let draw = |blend: &str| {
+        let out = dir.join(blend);
+        ok(&["render", fap.to_str().unwrap(), "--out", out.to_str().unwrap(), "--size", "96", "--blend", blend]);
+        (rgb(&out.join("frame_00000.png")), rgb(&out.join("frame_00001.png")))
+    };
+    let (exp_half, exp_full) = draw("exponent");
+    let (lin_half, lin_full) = draw("linear");
+    assert!(exp_half != lin_half, "R^0.5 and 1 + 0.5(R - 1) differ");
+    assert!(exp_full == lin_full, "at full strength both are R");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use clap::Args;
 use fap_codec::{FapFrame, fap_info};
 use indicatif::{ProgressBar, ProgressStyle};
-use peri_engine::{DrawOptions, Face, Player, Texture};
+use peri_engine::{Blend, DrawOptions, Face, Player, Texture};
 
 use super::face_arg;
 use super::fap::load;
@@ -42,6 +42,19 @@ pub struct RenderArgs {
     /// A face folder (docs/model-format.md); default: the embedded face.
     #[arg(long, value_name = "DIR")]
     pub model: Option<PathBuf>,
+    /// How a PERI's ratio R follows its strength s = F/Fmax: `exponent` is the paper's B·R^s
+    /// (equation 4), `linear` is B·(1 + s(R − 1)).
+    #[arg(long, value_enum, default_value_t = BlendArg::Exponent)]
+    pub blend: BlendArg,
+}
+
+/// `--blend`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BlendArg {
+    /// B·R^(F/Fmax), equation (4).
+    Exponent,
+    /// B·(1 + (F/Fmax)(R − 1)).
+    Linear,
 }
 
 pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
@@ -94,7 +107,11 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
         .map(|_| Player::new(Arc::clone(&face)).map_err(|e| e.to_string()))
         .collect::<Result<Vec<_>, _>>()?;
     let view = |player: &mut Player, frame: &FapFrame| -> Texture {
-        let options = |peris| DrawOptions { size: (size, size), peris, ..DrawOptions::default() };
+        let blend = match args.blend {
+            BlendArg::Exponent => Blend::Exponent,
+            BlendArg::Linear => Blend::Linear,
+        };
+        let options = |peris| DrawOptions { size: (size, size), peris, blend };
         if args.compare {
             let without = player.draw(frame, &options(false));
             let with = player.draw(frame, &options(true));
