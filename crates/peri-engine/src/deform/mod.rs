@@ -8,6 +8,15 @@
 //! FAP to some positions (the upper lip's FAPs to the upper lip), which is how upper and lower lips
 //! move independently.
 //!
+//! **Eyelids** (FAP19–22) follow the eye's opening instead, when the face defines both corners of
+//! that eye (3.7 and 3.11 for the left, 3.8 and 3.12 for the right): across the eye the weight is
+//! `√(1 − t²)`, `t` the horizontal distance from the lid point (3.1–3.4) over its distance to the
+//! corner on that side, so that on an elliptical opening every point of the lid edge meets the
+//! other lid when the lid point does (a raised cosine of the distance would leave the eye open
+//! toward the corners); beyond the corners nothing moves; away from the opening (above the upper
+//! lid point, below the lower one) the skin follows by a raised cosine over one IRISD0. A face
+//! without the corners gets the raised cosine like every other FAP.
+//!
 //! Rotations come after the blend, from a [`Rig`]: `open_jaw` (FAP3) turns the jaw region about the
 //! jaw pivot by the angle that lowers the chin (2.1) by `value × MNS`, and the head FAPs (48 pitch,
 //! 49 yaw, 50 roll; AU = 1e-5 rad) turn the head region about the neck pivot, as `Ry(yaw) · Rx(pitch)
@@ -74,6 +83,51 @@ pub fn radius(n: u8, fapu: &Fapu) -> f32 {
         _ => 0.3 * es0,      // nose, ears
     };
     r as f32
+}
+
+/// The corners of the eye an eyelid FAP (19–22) closes, when the face defines both.
+fn eyelid_corners(n: u8, model: &FaceModel) -> Option<[Vec3; 2]> {
+    let (a, b) = match n {
+        19 | 21 => ((3, 7), (3, 11)),
+        20 | 22 => ((3, 8), (3, 12)),
+        _ => return None,
+    };
+    Some([model.point(FeaturePoint::new(a.0, a.1))?, model.point(FeaturePoint::new(b.0, b.1))?])
+}
+
+/// The falloff of an eyelid FAP on a face whose eye corners are known (see the module doc).
+#[derive(Clone, Copy, Debug)]
+struct Eyelid {
+    /// The lid point (3.1–3.4).
+    at: Vec3,
+    /// Horizontal distance from the lid point to the corner on the −x and on the +x side.
+    reach: [f32; 2],
+    /// +1 for an upper lid (its skin lies above), −1 for a lower one.
+    away: f32,
+    /// How far from the opening the skin follows: one IRISD0.
+    rho: f32,
+}
+
+impl Eyelid {
+    fn new(n: u8, at: Vec3, corners: [Vec3; 2], irisd0: f32) -> Self {
+        let (lo, hi) = (corners[0].x.min(corners[1].x), corners[0].x.max(corners[1].x));
+        // A lid point outside its corners would be a broken face; keep a tiny reach so nothing divides by zero.
+        let reach = [(at.x - lo).max(1e-6), (hi - at.x).max(1e-6)];
+        Eyelid { at, reach, away: if matches!(n, 19 | 20) { 1.0 } else { -1.0 }, rho: irisd0.max(1e-6) }
+    }
+
+    fn weight(&self, p: Vec3) -> f32 {
+        let dx = p.x - self.at.x;
+        let t = dx.abs() / self.reach[usize::from(dx > 0.0)];
+        if t >= 1.0 {
+            return 0.0;
+        }
+        let across = (1.0 - t * t).sqrt();
+        let beyond = ((p.y - self.at.y) * self.away).max(0.0);
+        let along =
+            if beyond < self.rho { 0.5 * (1.0 + (std::f32::consts::PI * beyond / self.rho).cos()) } else { 0.0 };
+        across * along
+    }
 }
 
 /// Positions each FAP may move, by FAP number; a FAP without an entry may move any position within
@@ -173,10 +227,17 @@ impl DeformationBasis {
             debug_assert!(info.unit != FapUnit::Au);
             let direction = Vec3::from_array(info.xface_direction).normalize_or_zero() * unit;
             let rho = radius(n, &fapu);
+            let lid =
+                eyelid_corners(n, model).map(|corners| Eyelid::new(n, centre, corners, fapu.irisd as f32 * 1024.0));
             let mut reach = |i: u32, p: Vec3| {
-                let d = p.distance(centre);
-                if d < rho {
-                    let w = 0.5 * (1.0 + (std::f32::consts::PI * d / rho).cos());
+                let w = match &lid {
+                    Some(lid) => lid.weight(p),
+                    None => {
+                        let d = p.distance(centre);
+                        if d < rho { 0.5 * (1.0 + (std::f32::consts::PI * d / rho).cos()) } else { 0.0 }
+                    }
+                };
+                if w > 0.0 {
                     entries[usize::from(n) - 1].push((i, direction * w));
                 }
             };

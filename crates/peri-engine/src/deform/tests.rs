@@ -319,3 +319,81 @@ fn pupils_and_tongue_need_their_feature_points() {
     // Without a tongue in the rig the point is not needed.
     assert!(DeformationBasis::new(&model, &RegionMap::new(), &Rig { tongue: Vec::new(), ..rig }).is_ok());
 }
+
+/// The flat face with an elliptical left eye: corners 3.7 and 3.11 at ±1.2 from 3.1/3.3 and an
+/// opening of IRISD0 = 0.8; returns the model, the upper and lower edge positions, a skin position
+/// 0.4 above 3.1 and one beyond the outer corner.
+fn elliptical_eye() -> (FaceModel, Vec<u32>, Vec<u32>, u32, u32) {
+    let mut model = face();
+    let (cx, cy, a, b) = (3.0f32, 10.0f32, 1.2f32, 0.4f32);
+    let mut push = |p: Vec3| {
+        model.mesh.positions.push(p);
+        (model.mesh.positions.len() - 1) as u32
+    };
+    let mut upper = Vec::new();
+    let mut lower = Vec::new();
+    for k in -9..=9 {
+        let t = k as f32 / 10.0;
+        let s = (1.0 - t * t).sqrt();
+        upper.push(push(Vec3::new(cx + a * t, cy + b * s, 0.0)));
+        lower.push(push(Vec3::new(cx + a * t, cy - b * s, 0.0)));
+    }
+    let skin = push(Vec3::new(cx, cy + b + 0.4, 0.0));
+    let beyond = push(Vec3::new(cx + a + 0.1, cy + 0.05, 0.0));
+    let corner_out = push(Vec3::new(cx + a, cy, 0.0));
+    let corner_in = push(Vec3::new(cx - a, cy, 0.0));
+    model.feature_points.insert(FeaturePoint::new(3, 1), upper[9]);
+    model.feature_points.insert(FeaturePoint::new(3, 3), lower[9]);
+    model.feature_points.insert(FeaturePoint::new(3, 7), corner_out);
+    model.feature_points.insert(FeaturePoint::new(3, 11), corner_in);
+    (model, upper, lower, skin, beyond)
+}
+
+#[test]
+fn an_upper_lid_closes_the_whole_elliptical_opening_at_one_iris_diameter() {
+    let (model, upper, lower, skin, beyond) = elliptical_eye();
+    let mut lid: Vec<u32> = upper.clone();
+    lid.extend([skin, beyond]);
+    let regions = RegionMap::from([(19, lid)]);
+    let basis = DeformationBasis::new(&model, &regions, &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let mut frame = FapFrame::default();
+    frame.set(19, 1024); // one IRISD0 down: 3.1 onto 3.3
+    let mut out = Vec::new();
+    basis.deform(rest, &frame, &mut out);
+    // Every point of the edge moves √(1 − t²) as far as 3.1 does, which on an elliptical opening is
+    // exactly the opening's height there: the lid closes along its whole width together.
+    let full = out[upper[9] as usize] - rest[upper[9] as usize];
+    for (k, (&u, &l)) in upper.iter().zip(&lower).enumerate() {
+        let t = (k as f32 - 9.0) / 10.0;
+        let moved = out[u as usize] - rest[u as usize];
+        assert!(moved.distance(full * (1.0 - t * t).sqrt()) < 1e-5, "upper {u} moved {moved}");
+        let gap = rest[u as usize].y - rest[l as usize].y;
+        assert!((gap / (rest[upper[9] as usize].y - rest[lower[9] as usize].y) - (1.0 - t * t).sqrt()).abs() < 1e-5);
+    }
+    // The skin above follows by the raised cosine over IRISD0 (0.4 of 0.8: half way), the corner side beyond does not move.
+    let skin_moved = out[skin as usize] - rest[skin as usize];
+    assert!(skin_moved.distance(full * 0.5) < 1e-5, "{skin_moved} vs {full}");
+    assert_eq!(out[beyond as usize], rest[beyond as usize]);
+    // The lower lid is not in the region and does not move.
+    assert!(lower.iter().all(|&l| out[l as usize] == rest[l as usize]));
+}
+
+#[test]
+fn without_corners_the_lid_keeps_the_raised_cosine() {
+    let (mut model, upper, _, _, _) = elliptical_eye();
+    model.feature_points.remove(&FeaturePoint::new(3, 11));
+    let basis = DeformationBasis::new(&model, &RegionMap::from([(19, upper.clone())]), &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let mut frame = FapFrame::default();
+    frame.set(19, 1024);
+    let mut out = Vec::new();
+    basis.deform(rest, &frame, &mut out);
+    // 3.1 moves a full IRISD0; a point 0.6 across moves (1 + cos(π · d / 0.8)) / 2 as far, d its distance to 3.1.
+    let (p, q) = (rest[upper[9] as usize], rest[upper[14] as usize]);
+    let full = out[upper[9] as usize] - p;
+    assert!((full.length() - 0.8).abs() < 1e-4);
+    let d = q.distance(p);
+    let w = 0.5 * (1.0 + (std::f32::consts::PI * d / 0.8).cos());
+    assert!((out[upper[14] as usize] - q).distance(full * w) < 1e-5);
+}
