@@ -7,11 +7,14 @@
 //!   inside PERI rectangles.
 //! - [`placement`]: a PERI moved onto another face's texture by an affine fit of its anchor feature
 //!   points.
+//! - [`warp`]: a photograph aligned to a face's texture by a piecewise affine warp through
+//!   corresponding landmarks, the builder's input.
 
 pub mod builder;
 pub mod compose;
 pub mod placement;
 pub mod ratio;
+pub mod warp;
 
 use std::fmt;
 

@@ -24,6 +24,7 @@
 //! in front never has one.
 
 mod linear;
+pub mod pick;
 mod raster;
 #[cfg(test)]
 mod reference;
