@@ -268,7 +268,8 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     }
 
     // The added positions, and the new triangle list.
-    let mut out_tris: Vec<[u32; 3]> = Vec::with_capacity(tris.len() + 40);
+    // Triangles as (position, texture coordinate) corners; mostly the same index.
+    let mut out_tris: Vec<[(u32, u32); 3]> = Vec::with_capacity(tris.len() + 60);
     let mouth_loop: Vec<u32> =
         LIP_INNER_UPPER.iter().copied().chain(LIP_INNER_LOWER[1..10].iter().rev().copied()).collect();
     let eye_loops: [Vec<u32>; 2] =
@@ -286,7 +287,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     let mut moved = [0; 3];
     for t in &tris {
         let Some(k) = (0..3).find(|&k| inside(t, loops[k].0)) else {
-            out_tris.push(*t);
+            out_tris.push(t.map(|v| (v, v)));
             continue;
         };
         moved[k] += 1;
@@ -298,7 +299,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
                 (pos.len() - 1) as u32
             })
         });
-        out_tris.push(copy);
+        out_tris.push(copy.map(|v| (v, v)));
     }
     if moved.contains(&0) {
         return Err(format!("no triangles inside the mouth or an eye ({moved:?})"));
@@ -333,7 +334,9 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         let j = (i + 1) % n;
         let (a, b, ra, rb) = (mouth_loop[i], mouth_loop[j], ring[i], ring[j]);
         for t in [[a, ra, rb], [a, rb, b], [ra, centre, rb]] {
-            out_tris.push(facing(t, &pos));
+            // The lip-edge corners take the tile's texture coordinate too (a ring vertex's), so a
+            // wall is dark all over rather than smeared across the texture.
+            out_tris.push(facing(t, &pos).map(|v| (v, if (v as usize) < N { ring[0] } else { v })));
         }
     }
     // Pupils and the neck pivot.
@@ -591,8 +594,9 @@ fn num(x: f64, decimals: usize) -> String {
     if s == "-0" { "0".into() } else { s }
 }
 
-/// The OBJ: one texture coordinate per position (same index), triangles.
-fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[u32; 3]]) -> String {
+/// The OBJ: one texture coordinate per position (same index), triangles; the cavity walls' lip-edge
+/// corners use a cavity vertex's texture coordinate.
+fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[(u32, u32); 3]]) -> String {
     let mut s = String::new();
     s += "# facecast mediapipe face: made by tools/mediapipe-face, do not edit by hand\n";
     s += &format!(
@@ -608,8 +612,8 @@ fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[u32; 3]]) -> String {
         s += &format!("vt {} {}\n", num(t[0], 5), num(t[1], 5));
     }
     for t in tris {
-        let [a, b, c] = t.map(|v| v + 1);
-        s += &format!("f {a}/{a} {b}/{b} {c}/{c}\n");
+        let [a, b, c] = t.map(|(v, vt)| format!("{}/{}", v + 1, vt + 1));
+        s += &format!("f {a} {b} {c}\n");
     }
     s
 }
