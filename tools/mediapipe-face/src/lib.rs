@@ -208,10 +208,16 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     let boss: Vec<u32> = midline.iter().copied().filter(|&i| p(i)[1] > chin_y && p(i)[1] < lip_y - 1.0).collect();
     fp.insert("2.10".into(), max_by(&boss, |i| p(i)[2]));
     // Eyes: lids at the middle of each eye's width.
-    for (k, (up, low)) in [("3.1", "3.3"), ("3.2", "3.4")].into_iter().enumerate() {
+    // Corners: the two ends of each eye's contour (3.7 / 3.11 left, 3.8 / 3.12 right; which is inner
+    // is unsettled in the standard and does not matter to the engine, whose lids close between them).
+    for (k, (up, low, corners)) in
+        [("3.1", "3.3", ["3.7", "3.11"]), ("3.2", "3.4", ["3.8", "3.12"])].into_iter().enumerate()
+    {
         let mid = (p(EYE_UPPER[k][0])[0] + p(EYE_UPPER[k][8])[0]) / 2.0;
         fp.insert(up.into(), nearest_x(&EYE_UPPER[k][1..8], mid));
         fp.insert(low.into(), nearest_x(&EYE_LOWER[k][1..8], mid));
+        fp.insert(corners[0].into(), EYE_UPPER[k][0]);
+        fp.insert(corners[1].into(), EYE_UPPER[k][8]);
     }
     // Brows: inner end, highest point, outer end of the upper edge.
     for (k, [inner, middle, outer]) in [["4.1", "4.3", "4.5"], ["4.2", "4.4", "4.6"]].into_iter().enumerate() {
