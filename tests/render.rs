@@ -378,3 +378,24 @@ fn the_linear_blend_differs_from_the_exponent_at_half_strength_only() {
     assert!(exp_full == lin_full, "at full strength both are R");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every committed face folder loads, and the fixture draws on each (the engine is tied to no mesh).
+#[test]
+fn the_fixture_draws_on_every_committed_face() {
+    let faces = root().join("assets/faces");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&faces).unwrap() {
+        let dir = entry.unwrap().path();
+        if !dir.join("face.json").is_file() {
+            continue;
+        }
+        n += 1;
+        let model = dir.to_str().unwrap();
+        ok(&["model", "inspect", "--model", model]);
+        let out = temp_dir(&format!("face-{}", dir.file_name().unwrap().to_string_lossy()));
+        ok(&["render", &fixture(), "--out", out.to_str().unwrap(), "--size", "64", "--model", model, "--compare"]);
+        assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "{model}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    assert!(n >= 2, "expected the synthetic and the mediapipe faces, found {n}");
+}
