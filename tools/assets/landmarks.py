@@ -208,12 +208,12 @@ def landmark(cache: Path, frames_dir: Path | None) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cache", type=Path, default=Path("target/assets-cache"))
-    parser.add_argument("--frames", type=Path, help="also save the chosen frames as PNGs here")
+    parser.add_argument("--frames", type=Path, help="where to save the chosen frames as PNGs (default CACHE/frames)")
     parser.add_argument("--fetch-only", action="store_true", help="download and check, landmark nothing")
     args = parser.parse_args()
     fetch(args.cache)
     if not args.fetch_only:
-        landmark(args.cache, args.frames)
+        landmark(args.cache, args.frames or args.cache / "frames")
 
 
 if __name__ == "__main__":

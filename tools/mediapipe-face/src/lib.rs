@@ -73,6 +73,9 @@ pub struct Sources {
     pub landmarks_json: String,
     /// `astronaut.png`.
     pub photo: Vec<u8>,
+    /// The expression frames photo PERIs are built from (`CACHE/frames/`, with their landmark JSON);
+    /// `None` makes a face without PERIs.
+    pub photos: Option<BTreeMap<String, photo_peris::Photo>>,
 }
 
 impl Sources {
@@ -86,6 +89,10 @@ impl Sources {
             landmarks_json: String::from_utf8(read(landmarks)?)
                 .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))?,
             photo: read(&cache.join(PHOTO_FILE))?,
+            photos: Some(
+                photo_peris::read_photos(&cache.join("frames"), landmarks.parent().unwrap_or(Path::new(".")))
+                    .map_err(|e| io::Error::new(io::ErrorKind::NotFound, e))?,
+            ),
         })
     }
 }
@@ -423,6 +430,24 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         head: Some(HeadEntry { pivot: f32s(neck), vertices: None }),
         ..RigEntry::default()
     };
+    // Photo PERIs: the expression frames warped onto the landmarks' places in this texture.
+    let side = f64::from(TEXTURE_SIDE);
+    let peris = match &src.photos {
+        Some(photos) => {
+            let points: Vec<[f32; 2]> =
+                uv[..N].iter().map(|t| [(t[0] * side) as f32, ((1.0 - t[1]) * side) as f32]).collect();
+            let feature_points = fp
+                .iter()
+                .filter(|&(_, &v)| (v as usize) < N)
+                .filter_map(|(k, &v)| Some((fap_codec::FeaturePoint::parse(k)?, points[v as usize])))
+                .collect();
+            let target = photo_peris::Target { texture: texture.clone(), points, feature_points };
+            let mesh = pb::canonical_mesh(&src.mesh_pb)?;
+            let tris: Vec<[u32; 3]> = mesh.index_buffer.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+            photo_peris::build(&target, photos, &tris)?
+        }
+        None => Vec::new(),
+    };
     let manifest = Manifest {
         format: peri_engine::face::manifest::FORMAT.to_string(),
         name: "mediapipe".into(),
@@ -437,7 +462,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         animates: Some(animates()),
         regions,
         rig,
-        peris: Vec::new(),
+        peris: peris.iter().map(|b| b.entry.clone()).collect(),
     };
     let json = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n";
     let json = compact_arrays(&json);
@@ -447,6 +472,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         ("mesh.obj".to_string(), obj.into_bytes()),
         ("texture.png".to_string(), peri_engine::face::texture_png(&texture)),
     ];
+    files.extend(peris.into_iter().map(|b| (b.entry.front, b.png)));
     files.sort_by(|a, b| a.0.cmp(&b.0));
     let generated = Generated { files, feature_points: fp, crop };
     // It must load.
@@ -677,7 +703,11 @@ fn compact_arrays(json: &str) -> String {
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
     for (path, bytes) in &generated.files {
-        std::fs::write(dir.join(path), bytes)?;
+        let to = dir.join(path);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        std::fs::write(to, bytes)?;
     }
     Ok(())
 }

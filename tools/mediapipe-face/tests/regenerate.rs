@@ -46,11 +46,20 @@ fn the_committed_folder_is_what_the_program_makes() {
     }
     let again = mediapipe_face::generate(&sources).expect("and again");
     assert!(again.files == generated.files, "two runs give the same bytes");
-    let mut committed_names: Vec<String> = std::fs::read_dir(committed())
-        .expect("the folder")
-        .map(|e| e.expect("an entry").file_name().to_string_lossy().into_owned())
-        .filter(|n| n != "README.md")
-        .collect();
+    // Every file under the folder, by path relative to it (peris/ included).
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).expect("the folder") {
+            let path = e.expect("an entry").path();
+            if path.is_dir() {
+                walk(root, &path, out);
+            } else {
+                out.push(path.strip_prefix(root).expect("inside").to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    let mut committed_names = Vec::new();
+    walk(&committed(), &committed(), &mut committed_names);
+    committed_names.retain(|n| n != "README.md");
     committed_names.sort();
     assert_eq!(committed_names, names, "the folder has other files than the program makes (besides README.md): {HINT}");
 }
