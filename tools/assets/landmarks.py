@@ -14,7 +14,7 @@ Steps (each skipped when its output is already in the cache and its SHA-256 matc
 3. Read the chosen frames (imageio + imageio-ffmpeg), run MediaPipe Face Mesh (468 points, static
    images, no iris refinement) on each, and write tools/assets/landmarks/<clip>-<frame>.json.
 
-`--frames DIR` also saves every chosen frame as a PNG there, to look at.
+The chosen frames are also saved as PNGs, in CACHE/frames/ (or `--frames DIR`), for tools/photo-peris.
 The JSON is rounded to 1/100 pixel (z to 1e-4) and written with sorted keys, so a rerun gives the
 same bytes (MediaPipe runs on the CPU; a different CPU could move a point by a rounding step).
 """
