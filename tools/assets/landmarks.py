@@ -205,12 +205,47 @@ def landmark(cache: Path, frames_dir: Path | None) -> None:
             print(f"{name}.json: {file} frame {index}, {width}x{height}: {what}")
 
 
+def landmark_image(image_path: Path, out: Path) -> None:
+    """Landmarks one image (a face model's front-on render, for tools/photo-peris), same format."""
+    import imageio.v2 as imageio
+    import mediapipe as mp
+    import numpy as np
+
+    image = np.ascontiguousarray(imageio.imread(image_path)[:, :, :3])
+    height, width = image.shape[:2]
+    with mp.solutions.face_mesh.FaceMesh(
+        static_image_mode=True, max_num_faces=1, refine_landmarks=False, min_detection_confidence=0.5
+    ) as mesh:
+        result = mesh.process(image)
+    if not result.multi_face_landmarks:
+        sys.exit(f"{image_path}: MediaPipe found no face")
+    points = result.multi_face_landmarks[0].landmark
+    doc = {
+        "source": {"file": image_path.name},
+        "frame": None,
+        "image_size": [width, height],
+        "detector": {"package": "mediapipe", "version": MEDIAPIPE[0],
+                     "solution": "face_mesh, static_image_mode, refine_landmarks=False"},
+        "landmarks": [[round(p.x * width, 2), round(p.y * height, 2), round(p.z, 4)] for p in points],
+    }
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":")).replace("],[", "],\n[")
+    out.write_text(text + "\n")
+    print(f"{out}: {len(points)} landmarks on {image_path}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cache", type=Path, default=Path("target/assets-cache"))
     parser.add_argument("--frames", type=Path, help="where to save the chosen frames as PNGs (default CACHE/frames)")
     parser.add_argument("--fetch-only", action="store_true", help="download and check, landmark nothing")
+    parser.add_argument("--image", type=Path, help="landmark this one image instead (with --out)")
+    parser.add_argument("--out", type=Path, help="where --image's landmarks go")
     args = parser.parse_args()
+    if args.image is not None:
+        if args.out is None:
+            sys.exit("--image needs --out")
+        landmark_image(args.image, args.out)
+        return
     fetch(args.cache)
     if not args.fetch_only:
         landmark(args.cache, args.frames or args.cache / "frames")

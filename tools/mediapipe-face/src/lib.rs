@@ -14,7 +14,7 @@
 //!   468-point mesh has no iris) and the neck pivot 7.1.
 #![forbid(unsafe_code)]
 
-pub mod pb;
+pub use photo_peris::pb;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io;

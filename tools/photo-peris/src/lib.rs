@@ -10,6 +10,8 @@
 //! dimple have no real pair and are not made here.
 #![forbid(unsafe_code)]
 
+pub mod pb;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -97,7 +99,7 @@ pub struct Spec {
     pub driving: &'static [(u8, f32)],
     /// Fmax, FAP units.
     pub fmax: f32,
-    /// Anchor feature points (must be on landmarks of the target face).
+    /// Anchor feature points in order of preference: the first three the target face has are used.
     pub anchors: &'static [(u8, u8)],
 }
 
@@ -110,7 +112,7 @@ pub const SPECS: &[Spec] = &[
         keep: &[marks::EYE_L, marks::EYE_R, marks::BROW_L, marks::BROW_R],
         driving: &[(31, -1.0), (32, -1.0), (37, 1.0), (38, 1.0)],
         fmax: 80.0,
-        anchors: &[(4, 1), (4, 2), (9, 15)],
+        anchors: &[(4, 1), (4, 2), (9, 15), (3, 1), (3, 2)],
     },
     Spec {
         name: "canthus_l",
@@ -119,7 +121,7 @@ pub const SPECS: &[Spec] = &[
         keep: &[marks::EYE_L],
         driving: &[(41, 1.0), (59, 1.0)],
         fmax: 100.0,
-        anchors: &[(3, 7), (3, 11), (4, 5)],
+        anchors: &[(3, 7), (3, 11), (4, 5), (3, 1), (3, 3)],
     },
     Spec {
         name: "canthus_r",
@@ -128,7 +130,7 @@ pub const SPECS: &[Spec] = &[
         keep: &[marks::EYE_R],
         driving: &[(42, 1.0), (60, 1.0)],
         fmax: 100.0,
-        anchors: &[(3, 8), (3, 12), (4, 6)],
+        anchors: &[(3, 8), (3, 12), (4, 6), (3, 2), (3, 4)],
     },
     Spec {
         name: "dimple_l",
@@ -289,14 +291,17 @@ pub fn build(target: &Target, photos: &BTreeMap<String, Photo>, triangles: &[[u3
         }
         let region = BuildRegion { rect, keep, ring: 2 };
         let ratio = build_ratio(neutral, expressive, &region).map_err(|e| format!("{}: {e}", spec.name))?;
-        let mut anchors = BTreeMap::new();
-        for &(g, i) in spec.anchors {
-            let p = FeaturePoint::new(g, i);
-            let at = target
-                .feature_points
-                .get(&p)
-                .ok_or_else(|| format!("{}: the face has no feature point {p}", spec.name))?;
-            anchors.insert(p.to_string(), *at);
+        let anchors: BTreeMap<String, [f32; 2]> = spec
+            .anchors
+            .iter()
+            .filter_map(|&(g, i)| {
+                let p = FeaturePoint::new(g, i);
+                target.feature_points.get(&p).map(|at| (p.to_string(), *at))
+            })
+            .take(3)
+            .collect();
+        if anchors.len() < 3 {
+            return Err(format!("{}: the face has fewer than three of its anchor feature points", spec.name));
         }
         out.push(Built {
             entry: PeriEntry {
