@@ -1,0 +1,980 @@
+//! # james-face
+//!
+//! Converts the "james" head scan of the BSD-3 `menpo3d` 0.8.6 sdist (fetched by
+//! `tools/assets/fetch.sh`) into a facecast face folder (`docs/model-format.md`): the mesh turned into
+//! facecast's axes and centimetres, trimmed below the neck, refined around the eyes and the mouth,
+//! cut along the lip line with a mouth cavity behind it; the texture cropped to what the mesh uses and
+//! resized; MPEG-4 feature points from the scan's 68 landmarks and a few geometric rules; regions and
+//! a rig. [`generate`] returns every file, the same bytes on every run: no clock, no hash-map order,
+//! no platform maths (only `+ − × ÷` and `sqrt`, which IEEE 754 rounds exactly).
+#![forbid(unsafe_code)]
+
+mod readme;
+
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
+use std::io;
+use std::path::Path;
+
+use glam::{DVec2, DVec3};
+use peri_engine::face::manifest::{FORMAT, HeadEntry, Manifest, PartEntry, RegionEntry, RigEntry};
+use peri_engine::model::parse_obj;
+
+/// The folder's name under `assets/faces/`.
+pub const NAME: &str = "james";
+/// The texture's width after resizing, pixels.
+pub const TEXTURE_WIDTH: u32 = 1024;
+/// Rows added under the photo for the mouth cavity's dark strip.
+pub const STRIP_ROWS: u32 = 32;
+/// JPEG quality of the texture.
+pub const JPEG_QUALITY: u8 = 90;
+/// Positions lower than this far below the chin (2.1) are trimmed, cm.
+pub const TRIM_BELOW_CHIN: f64 = 3.5;
+
+/// The FAPs this face does not animate: eyeballs and pupils (23–30: the scan's eyes are part of its
+/// surface), the tongue (43–47: no tongue), the ears (65–68: under the hair).
+pub const NOT_ANIMATED: [u8; 17] = [23, 24, 25, 26, 27, 28, 29, 30, 43, 44, 45, 46, 47, 65, 66, 67, 68];
+
+/// The FAPs confined to each region, by region name.
+pub const REGION_FAPS: [(&str, &[u8]); 6] = [
+    ("upper_lid_l", &[19]),
+    ("lower_lid_l", &[21]),
+    ("upper_lid_r", &[20]),
+    ("lower_lid_r", &[22]),
+    ("upper_lip", &[4, 8, 9, 17, 51, 55, 56]),
+    ("lower_lip", &[5, 10, 11, 16, 52, 57, 58]),
+];
+
+/// FAPs confined to the skin (everything but the eye openings and the mouth cavity), so brows, cheeks
+/// and nose do not drag the eyes' surface.
+pub const SKIN_FAPS: [u8; 16] = [31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 61, 62, 63, 64];
+
+/// The files [`generate`] reads, from `CACHE/james/` as `fetch.sh` leaves them.
+#[derive(Debug)]
+pub struct Inputs {
+    /// `james.obj`.
+    pub obj: String,
+    /// `james.jpg`.
+    pub jpg: Vec<u8>,
+    /// `james.ljson`.
+    pub ljson: String,
+    /// menpo3d's `LICENSE.txt`.
+    pub licence: String,
+}
+
+impl Inputs {
+    /// Reads the inputs from `cache/james/`.
+    pub fn read(cache: &Path) -> io::Result<Inputs> {
+        let d = cache.join("james");
+        Ok(Inputs {
+            obj: std::fs::read_to_string(d.join("james.obj"))?,
+            jpg: std::fs::read(d.join("james.jpg"))?,
+            ljson: std::fs::read_to_string(d.join("james.ljson"))?,
+            licence: std::fs::read_to_string(d.join("LICENSE.txt"))?,
+        })
+    }
+}
+
+/// Everything [`generate`] makes.
+#[derive(Debug)]
+pub struct Generated {
+    /// `(relative path, bytes)`, sorted by path.
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+/// A triangle corner: (position index, texture coordinate index).
+type Corner = (u32, u32);
+
+/// The mesh being worked on: double precision, positions and texture coordinates apart.
+#[derive(Clone, Debug, Default)]
+pub struct Work {
+    /// Positions, cm, facecast's axes.
+    pub pos: Vec<DVec3>,
+    /// Texture coordinates (OBJ convention: v up).
+    pub uv: Vec<DVec2>,
+    /// Triangles, counter-clockwise seen from outside.
+    pub tris: Vec<[Corner; 3]>,
+}
+
+/// The 68 landmarks in iBUG order, in facecast's frame. The LJSON file groups them as chin 0–16,
+/// eye 17–22, eye 23–28, brow 29–33, nose 34–42, brow 43–47, mouth 48–67; [`ibug_to_ljson`] maps.
+pub fn ibug_to_ljson(i: usize) -> usize {
+    match i {
+        0..=16 => i,
+        17..=21 => i + 12,
+        22..=26 => i + 21,
+        27..=35 => i + 7,
+        36..=41 => i - 19,
+        42..=47 => i - 19,
+        _ => i,
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct Ljson {
+    groups: BTreeMap<String, LjsonGroup>,
+}
+#[derive(serde::Deserialize)]
+struct LjsonGroup {
+    landmarks: LjsonLandmarks,
+}
+#[derive(serde::Deserialize)]
+struct LjsonLandmarks {
+    points: Vec<[f64; 3]>,
+}
+
+/// Left–right landmark pairs (iBUG numbers, the face's left first) that define the x axis.
+const PAIRS: [(usize, usize); 27] = [
+    (16, 0),
+    (15, 1),
+    (14, 2),
+    (13, 3),
+    (12, 4),
+    (11, 5),
+    (10, 6),
+    (9, 7),
+    (26, 17),
+    (25, 18),
+    (24, 19),
+    (23, 20),
+    (22, 21),
+    (45, 36),
+    (44, 37),
+    (43, 38),
+    (42, 39),
+    (47, 40),
+    (46, 41),
+    (35, 31),
+    (34, 32),
+    (54, 48),
+    (53, 49),
+    (52, 50),
+    (55, 59),
+    (56, 58),
+    (64, 60),
+];
+
+/// The frame: where the scan's axes put the face, as an origin and three unit axes.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    /// The midpoint of the two eyes' landmark centres, scan units.
+    pub origin: DVec3,
+    /// The face's left, up, forward, in scan coordinates.
+    pub axes: [DVec3; 3],
+    /// Scan units (millimetres) to centimetres.
+    pub scale: f64,
+}
+
+impl Frame {
+    fn from_landmarks(l: &[DVec3]) -> Frame {
+        let x = PAIRS.iter().fold(DVec3::ZERO, |s, &(a, b)| s + (l[a] - l[b]).normalize()).normalize();
+        let mean = |r: std::ops::RangeInclusive<usize>| {
+            let n = r.clone().count() as f64;
+            r.fold(DVec3::ZERO, |s, i| s + l[i]) / n
+        };
+        let up = mean(36..=47) - mean(48..=59);
+        let y = (up - x * up.dot(x)).normalize();
+        let z = x.cross(y);
+        Frame { origin: mean(36..=47), axes: [x, y, z], scale: 0.1 }
+    }
+
+    fn apply(&self, p: DVec3) -> DVec3 {
+        let d = p - self.origin;
+        DVec3::new(d.dot(self.axes[0]), d.dot(self.axes[1]), d.dot(self.axes[2])) * self.scale
+    }
+}
+
+/// The mouth: the cut along the lip line and the cavity behind it.
+#[derive(Clone, Debug, Default)]
+pub struct Mouth {
+    /// The cut's positions from the face's right corner to its left one (upper-lip copies).
+    pub path: Vec<u32>,
+    /// The lower-lip copy of each interior position of `path` (same index into `path`; the corners
+    /// are not duplicated and map to themselves).
+    pub lower: Vec<u32>,
+    /// The cavity's upper rows (stay with the head and the upper lip).
+    pub cavity_upper: Vec<u32>,
+    /// The cavity's lower rows (turn with the jaw).
+    pub cavity_lower: Vec<u32>,
+}
+
+/// Everything about the built face that the manifest and the README need.
+#[derive(Debug)]
+pub struct Built {
+    /// The mesh.
+    pub work: Work,
+    /// The frame the scan was turned by.
+    pub frame: Frame,
+    /// Positions of the scan, before trimming and refining.
+    pub scan_positions: usize,
+    /// Triangles of the scan.
+    pub scan_triangles: usize,
+    /// Feature point → position.
+    pub fps: BTreeMap<String, u32>,
+    /// Region name → positions.
+    pub regions: BTreeMap<String, Vec<u32>>,
+    /// The jaw's hinge and positions.
+    pub jaw: ([f64; 3], Vec<u32>),
+    /// The neck pivot.
+    pub head_pivot: [f64; 3],
+    /// The mouth.
+    pub mouth: Mouth,
+    /// Texture size.
+    pub texture_size: (u32, u32),
+}
+
+/// Every file of the face folder.
+pub fn generate(inputs: &Inputs) -> Generated {
+    let (built, texture) = build(inputs);
+    let obj = obj_text(&built.work);
+    let parsed = parse_obj(&obj).expect("the written OBJ parses");
+    let regions: Vec<RegionEntry> = built
+        .regions
+        .iter()
+        .map(|(name, v)| {
+            let faps = if name == "skin" {
+                SKIN_FAPS.to_vec()
+            } else {
+                REGION_FAPS.iter().find(|(n, _)| n == name).map(|(_, f)| f.to_vec()).unwrap_or_default()
+            };
+            RegionEntry { name: name.clone(), faps, vertices: v.clone() }
+        })
+        .collect();
+    let animates: Vec<u8> = (3..=68).filter(|f| !NOT_ANIMATED.contains(f)).collect();
+    let manifest = Manifest {
+        format: FORMAT.to_string(),
+        name: NAME.to_string(),
+        description: "The \"james\" head scan of the menpo3d 0.8.6 package (BSD-3-Clause), converted by \
+                      tools/james-face: a real, textured, neutral adult head with a cut mouth over a dark \
+                      cavity, lids that close over the scanned eyes, and MPEG-4 feature points from its 68 \
+                      landmarks."
+            .to_string(),
+        mesh: "mesh.obj".to_string(),
+        texture: "texture.jpg".to_string(),
+        feature_points: built.fps.clone(),
+        animates: Some(animates),
+        regions,
+        rig: RigEntry {
+            jaw: Some(PartEntry { pivot: f32s(built.jaw.0), vertices: built.jaw.1.clone() }),
+            head: Some(HeadEntry { pivot: f32s(built.head_pivot), vertices: None }),
+            ..RigEntry::default()
+        },
+        peris: Vec::new(),
+    };
+    let json = json_text(&serde_json::to_value(&manifest).expect("a manifest serialises")) + "\n";
+    let readme = readme::text(&built, &manifest, &parsed);
+    let mut files = vec![
+        ("LICENSE.txt".to_string(), inputs.licence.clone().into_bytes()),
+        ("README.md".to_string(), readme.into_bytes()),
+        ("face.json".to_string(), json.into_bytes()),
+        ("mesh.obj".to_string(), obj.into_bytes()),
+        ("texture.jpg".to_string(), texture),
+    ];
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    Generated { files }
+}
+
+/// Writes the folder, replacing the files of the same names.
+pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for (path, bytes) in &generated.files {
+        std::fs::write(dir.join(path), bytes)?;
+    }
+    Ok(())
+}
+
+fn f32s(p: [f64; 3]) -> [f32; 3] {
+    p.map(|v| ((v * 1000.0).round() / 1000.0) as f32)
+}
+
+/// The mesh, feature points, regions and rig, and the encoded texture.
+pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
+    let scan = parse_obj(&inputs.obj).expect("james.obj parses");
+    let ljson: Ljson = serde_json::from_str(&inputs.ljson).expect("james.ljson parses");
+    let raw = &ljson.groups.values().next().expect("one landmark group").landmarks.points;
+    assert_eq!(raw.len(), 68, "68 landmarks");
+    let raw: Vec<DVec3> = (0..68).map(|i| DVec3::from_array(raw[ibug_to_ljson(i)])).collect();
+    let frame = Frame::from_landmarks(&raw);
+    let lm: Vec<DVec3> = raw.iter().map(|&p| frame.apply(p)).collect();
+
+    // The scan as a working mesh, in facecast's frame.
+    let pos: Vec<DVec3> = scan.positions.iter().map(|p| frame.apply(p.as_dvec3())).collect();
+    let mut uv_index = BTreeMap::new();
+    let mut corner = |v: u32| -> Corner {
+        let vert = &scan.vertices[v as usize];
+        let uv = vert.uv.expect("the scan has texture coordinates").as_dvec2();
+        let key = (uv.x.to_bits(), uv.y.to_bits());
+        let next = uv_index.len() as u32;
+        let t = *uv_index.entry(key).or_insert(next);
+        (vert.position, t)
+    };
+    let tris: Vec<[Corner; 3]> = scan.triangles.iter().map(|t| t.map(&mut corner)).collect();
+    let mut uvs = vec![DVec2::ZERO; uv_index.len()];
+    for (&(u, v), &i) in &uv_index {
+        uvs[i as usize] = DVec2::new(f64::from_bits(u), f64::from_bits(v));
+    }
+    let mut w = Work { pos, uv: uvs, tris };
+    let scan_positions = w.pos.len();
+    let scan_triangles = w.tris.len();
+
+    // Trim below the neck.
+    let chin_y = lm[8].y;
+    let cut = chin_y - TRIM_BELOW_CHIN;
+    w.tris.retain(|t| t.iter().all(|&(p, _)| w.pos[p as usize].y >= cut));
+    compact(&mut w);
+
+    // Refine around the eyes (twice) and the mouth (once), so lids and lips have rows to move.
+    let eye_c = [centre(&lm[42..48]), centre(&lm[36..42])];
+    let mouth_c = centre(&lm[48..60]);
+    let near_eyes =
+        |c: DVec3, r: f64| eye_c.iter().any(|e| ((c.x - e.x) / 2.4).powi(2) + ((c.y - e.y) / r).powi(2) < 1.0);
+    let near_mouth =
+        |c: DVec3| ((c.x - mouth_c.x) / 3.6).powi(2) + ((c.y - mouth_c.y) / 1.6).powi(2) < 1.0 && c.z > mouth_c.z - 2.0;
+    let front = |c: DVec3, e: DVec3| c.z > e.z - 2.0;
+    refine(&mut w, |c| (near_eyes(c, 1.5) && eye_c.iter().any(|&e| front(c, e))) || near_mouth(c));
+    refine(&mut w, |c| near_eyes(c, 1.1) && eye_c.iter().any(|&e| front(c, e)));
+    let surface = w.pos.len() as u32;
+
+    let spos: Vec<DVec3> = w.pos.clone();
+    let snap = |p: DVec3| nearest(&spos, p);
+    let mut fps: BTreeMap<String, u32> = BTreeMap::new();
+    let mid = |a: usize, b: usize| (lm[a] + lm[b]) * 0.5;
+
+    // The mouth cut, from the right corner (48) to the left (54) through the inner lip.
+    let corner_r = snap(lm[48]);
+    let corner_l = snap(lm[54]);
+    let way = [corner_r, snap(mid(61, 67)), snap(mid(62, 66)), snap(mid(63, 65)), corner_l];
+    let mut path = vec![way[0]];
+    for pair in way.windows(2) {
+        let leg = shortest_path(&w, pair[0], pair[1]);
+        path.extend_from_slice(&leg[1..]);
+    }
+    let line: Vec<DVec3> = path.iter().map(|&p| w.pos[p as usize]).collect();
+    let line_y = move |x: f64| interpolate_y(&line, x);
+    let mouth = cut_mouth(&mut w, &path, &line_y);
+    let lower_of = |p: u32| mouth.lower[mouth.path.iter().position(|&q| q == p).expect("on the cut")];
+
+    // Feature points on the lips.
+    let on_path = |p: DVec3| *path.iter().min_by(|&&a, &&b| cmp_dist(w.pos[a as usize], w.pos[b as usize], p)).unwrap();
+    let m = on_path(mid(62, 66));
+    fps.insert("2.2".into(), m);
+    fps.insert("2.3".into(), lower_of(m));
+    let l = on_path(mid(63, 65));
+    fps.insert("2.6".into(), l);
+    fps.insert("2.8".into(), lower_of(l));
+    let r = on_path(mid(61, 67));
+    fps.insert("2.7".into(), r);
+    fps.insert("2.9".into(), lower_of(r));
+    for name in ["2.4", "8.3"] {
+        fps.insert(name.into(), corner_l);
+    }
+    for name in ["2.5", "8.4"] {
+        fps.insert(name.into(), corner_r);
+    }
+    fps.insert("8.1".into(), snap(lm[51]));
+    fps.insert("8.2".into(), snap(lm[57]));
+    fps.insert("8.5".into(), snap(mid(52, 53)));
+    fps.insert("8.6".into(), snap(mid(49, 50)));
+    fps.insert("8.7".into(), snap(mid(55, 56)));
+    fps.insert("8.8".into(), snap(mid(58, 59)));
+    let chin = snap(lm[8]);
+    fps.insert("2.1".into(), chin);
+    // 2.10: the front of the chin, 40 % of the way from 2.1 up to the lower lip's middle.
+    let c = w.pos[chin as usize];
+    let lip_low = w.pos[fps["8.2"] as usize];
+    let boss = c + (lip_low - c) * 0.4;
+    fps.insert("2.10".into(), front_at(&spos, boss.x, boss.y, 0.4));
+
+    // Eyes: lids from the landmarks' upper and lower pairs, pupils at the centre of the six.
+    let eyes = [Eye::new(&lm[42..48], true), Eye::new(&lm[36..42], false)];
+    fps.insert("3.1".into(), snap(mid(43, 44)));
+    fps.insert("3.2".into(), snap(mid(37, 38)));
+    fps.insert("3.3".into(), snap(mid(46, 47)));
+    fps.insert("3.4".into(), snap(mid(40, 41)));
+    for (name, e) in [("3.5", eye_c[0]), ("3.6", eye_c[1])] {
+        fps.insert(name.into(), front_at(&spos, e.x, e.y, 0.3));
+    }
+    fps.insert("3.7".into(), snap(lm[45]));
+    fps.insert("3.8".into(), snap(lm[36]));
+    fps.insert("3.11".into(), snap(lm[42]));
+    fps.insert("3.12".into(), snap(lm[39]));
+    // Brows.
+    for (name, i) in [("4.1", 22), ("4.2", 21), ("4.3", 24), ("4.4", 19), ("4.5", 26), ("4.6", 17)] {
+        fps.insert(name.into(), snap(lm[i]));
+    }
+    // Nose.
+    for (name, i) in [("9.1", 35), ("9.2", 31), ("9.3", 30), ("9.15", 33)] {
+        fps.insert(name.into(), snap(lm[i]));
+    }
+    // Cheeks: 5.1/5.2 halfway out from the lip corner to the jaw contour, halfway up to the nose base;
+    // 5.3/5.4 under the eye's lower lid, 45 % of the way down to the nose base.
+    let nose_base = lm[33];
+    for (name, corner_i, jaw_i) in [("5.1", 54, 12), ("5.2", 48, 4)] {
+        let x = (lm[corner_i].x + lm[jaw_i].x) * 0.5;
+        let y = (lm[corner_i].y + nose_base.y) * 0.5;
+        fps.insert(name.into(), front_at(&spos, x, y, 0.4));
+    }
+    for (name, a, b) in [("5.3", 46, 47), ("5.4", 40, 41)] {
+        let lid = mid(a, b);
+        let x = lm[a].x;
+        let y = lid.y + (nose_base.y - lid.y) * 0.45;
+        fps.insert(name.into(), front_at(&spos, x, y, 0.4));
+    }
+
+    // The rig. The jaw hinge: the midline point level with, and a centimetre behind, the jaw
+    // contour's second landmarks (1 and 15, just below the ears).
+    let hinge = (lm[1] + lm[15]) * 0.5;
+    let jaw_pivot = DVec3::new(0.0, hinge.y, hinge.z - 1.0);
+    // The neck pivot 7.1: a position of its own, on the midline a centimetre above the chin, halfway
+    // between the chin and the back of the jaw contour's top (0 and 16).
+    let back = (lm[0] + lm[16]) * 0.5;
+    let neck = DVec3::new(0.0, c.y + 1.0, (c.z + back.z) * 0.5 - 1.0);
+    w.pos.push(neck);
+    let neck_index = (w.pos.len() - 1) as u32;
+    fps.insert("7.1".into(), neck_index);
+
+    // The jaw: below the lip line in front of the lip corners, below a plane rising from the corners
+    // to the hinge behind them; not below 2 cm under the chin, not behind the hinge.
+    let corners = (w.pos[corner_l as usize] + w.pos[corner_r as usize]) * 0.5;
+    let rise = (jaw_pivot.y - 1.0 - corners.y) / (corners.z - jaw_pivot.z);
+    let cut_set: BTreeSet<u32> = mouth.path.iter().chain(&mouth.lower).copied().collect();
+    let mut jaw: Vec<u32> = Vec::new();
+    for i in 0..surface {
+        if cut_set.contains(&i) {
+            continue;
+        }
+        let p = w.pos[i as usize];
+        let bound = line_y(p.x) + (corners.z - p.z).max(0.0) * rise;
+        if p.y < bound && p.y > c.y - 2.0 && p.z > jaw_pivot.z {
+            jaw.push(i);
+        }
+    }
+    let interior_lower: Vec<u32> = mouth.lower[1..mouth.lower.len() - 1].to_vec();
+    jaw.extend(&interior_lower);
+    jaw.extend(&mouth.cavity_lower);
+    jaw.sort_unstable();
+
+    // Regions.
+    let mut regions: BTreeMap<String, Vec<u32>> = BTreeMap::new();
+    let (ml, mr) = (w.pos[corner_l as usize].x + 0.3, w.pos[corner_r as usize].x - 0.3);
+    let nose_y = w.pos[fps["9.15"] as usize].y;
+    let mut upper = Vec::new();
+    let mut lower = Vec::new();
+    for i in 0..surface {
+        let p = w.pos[i as usize];
+        if p.x > ml || p.x < mr || p.z < corners.z - 1.5 || cut_set.contains(&i) {
+            continue;
+        }
+        let ly = line_y(p.x);
+        if p.y > ly && p.y < ly + (nose_y - ly) * 0.85 {
+            upper.push(i);
+        } else if p.y < ly && p.y > ly + (c.y - ly) * 0.7 {
+            lower.push(i);
+        }
+    }
+    upper.extend(&mouth.path);
+    upper.extend(&mouth.cavity_upper);
+    lower.extend(&mouth.lower);
+    lower.extend(&mouth.cavity_lower);
+    upper.sort_unstable();
+    upper.dedup();
+    lower.sort_unstable();
+    lower.dedup();
+    regions.insert("upper_lip".into(), upper);
+    regions.insert("lower_lip".into(), lower);
+    let mut inside_eyes = BTreeSet::new();
+    for (e, side) in eyes.iter().zip(["l", "r"]) {
+        let mut up = Vec::new();
+        let mut down = Vec::new();
+        for i in 0..surface {
+            let p = w.pos[i as usize];
+            if !e.covers(p) {
+                continue;
+            }
+            let (lo, hi) = (e.lower_y(p.x), e.upper_y(p.x));
+            if p.y > lo + 0.03 && p.y < hi + 0.6 {
+                up.push(i);
+            }
+            if p.y <= lo + 0.03 && p.y > lo - 0.4 {
+                down.push(i);
+            }
+            if p.y > lo + 0.03 && p.y < hi - 0.03 {
+                inside_eyes.insert(i);
+            }
+        }
+        regions.insert(format!("upper_lid_{side}"), up);
+        regions.insert(format!("lower_lid_{side}"), down);
+    }
+    let cavity: BTreeSet<u32> = mouth.cavity_upper.iter().chain(&mouth.cavity_lower).copied().collect();
+    let skin: Vec<u32> = (0..surface).filter(|i| !inside_eyes.contains(i) && !cavity.contains(i)).collect();
+    regions.insert("skin".into(), skin);
+
+    let texture = texture(&mut w, &inputs.jpg, &mouth);
+    let size = image_size(&texture);
+    let built = Built {
+        work: w,
+        frame,
+        scan_positions,
+        scan_triangles,
+        fps,
+        regions,
+        jaw: (jaw_pivot.to_array(), jaw),
+        head_pivot: neck.to_array(),
+        mouth,
+        texture_size: size,
+    };
+    (built, texture)
+}
+
+fn image_size(jpeg: &[u8]) -> (u32, u32) {
+    let img = image::load_from_memory(jpeg).expect("the texture decodes");
+    (img.width(), img.height())
+}
+
+fn centre(p: &[DVec3]) -> DVec3 {
+    p.iter().fold(DVec3::ZERO, |s, &q| s + q) / p.len() as f64
+}
+
+fn cmp_dist(a: DVec3, b: DVec3, p: DVec3) -> std::cmp::Ordering {
+    a.distance_squared(p).total_cmp(&b.distance_squared(p))
+}
+
+fn nearest(pos: &[DVec3], p: DVec3) -> u32 {
+    let mut best = 0;
+    for (i, q) in pos.iter().enumerate() {
+        if q.distance_squared(p) < pos[best].distance_squared(p) {
+            best = i;
+        }
+    }
+    best as u32
+}
+
+/// The front-most position within `r` of (x, y) seen from the front.
+fn front_at(pos: &[DVec3], x: f64, y: f64, r: f64) -> u32 {
+    let mut best: Option<usize> = None;
+    for (i, q) in pos.iter().enumerate() {
+        if (q.x - x).powi(2) + (q.y - y).powi(2) < r * r && best.is_none_or(|b| q.z > pos[b].z) {
+            best = Some(i);
+        }
+    }
+    best.expect("a position near the point") as u32
+}
+
+/// y of the polyline (sorted by x or not: its segments are searched) at x, clamped at its ends.
+fn interpolate_y(line: &[DVec3], x: f64) -> f64 {
+    let (first, last) = (line[0], line[line.len() - 1]);
+    let (lo, hi) = if first.x < last.x { (first, last) } else { (last, first) };
+    if x <= lo.x {
+        return lo.y;
+    }
+    if x >= hi.x {
+        return hi.y;
+    }
+    for s in line.windows(2) {
+        let (a, b) = if s[0].x < s[1].x { (s[0], s[1]) } else { (s[1], s[0]) };
+        if x >= a.x && x <= b.x && b.x > a.x {
+            return a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x);
+        }
+    }
+    let near = line.iter().min_by(|a, b| (a.x - x).abs().total_cmp(&(b.x - x).abs())).expect("a line");
+    near.y
+}
+
+/// An eye opening from its six landmarks (iBUG order within the eye: corner, two upper, corner, two
+/// lower).
+#[derive(Clone, Debug)]
+pub struct Eye {
+    upper: Vec<DVec3>,
+    lower: Vec<DVec3>,
+    x_range: (f64, f64),
+    z_min: f64,
+}
+
+impl Eye {
+    fn new(l: &[DVec3], _left: bool) -> Eye {
+        let upper = vec![l[0], l[1], l[2], l[3]];
+        let lower = vec![l[3], l[4], l[5], l[0]];
+        let (a, b) = (l[0].x.min(l[3].x), l[0].x.max(l[3].x));
+        let z_min = centre(l).z - 1.0;
+        Eye { upper, lower, x_range: (a - 0.1, b + 0.1), z_min }
+    }
+    fn covers(&self, p: DVec3) -> bool {
+        p.x > self.x_range.0 && p.x < self.x_range.1 && p.z > self.z_min
+    }
+    fn upper_y(&self, x: f64) -> f64 {
+        interpolate_y(&self.upper, x)
+    }
+    fn lower_y(&self, x: f64) -> f64 {
+        interpolate_y(&self.lower, x)
+    }
+}
+
+/// Drops unused positions and texture coordinates, keeping the order of the rest.
+fn compact(w: &mut Work) {
+    let mut used_p = vec![u32::MAX; w.pos.len()];
+    let mut used_t = vec![u32::MAX; w.uv.len()];
+    let (mut np, mut nt) = (Vec::new(), Vec::new());
+    let mut mark_p = vec![false; w.pos.len()];
+    let mut mark_t = vec![false; w.uv.len()];
+    for t in &w.tris {
+        for &(p, u) in t {
+            mark_p[p as usize] = true;
+            mark_t[u as usize] = true;
+        }
+    }
+    for (i, &m) in mark_p.iter().enumerate() {
+        if m {
+            used_p[i] = np.len() as u32;
+            np.push(w.pos[i]);
+        }
+    }
+    for (i, &m) in mark_t.iter().enumerate() {
+        if m {
+            used_t[i] = nt.len() as u32;
+            nt.push(w.uv[i]);
+        }
+    }
+    for t in &mut w.tris {
+        for c in t.iter_mut() {
+            *c = (used_p[c.0 as usize], used_t[c.1 as usize]);
+        }
+    }
+    w.pos = np;
+    w.uv = nt;
+}
+
+/// Splits every triangle whose centroid `pick` chooses into four (edge midpoints), and its
+/// neighbours into two or three so that no edge is left with a midpoint on one side only.
+fn refine(w: &mut Work, pick: impl Fn(DVec3) -> bool) {
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut split: BTreeSet<(u32, u32)> = BTreeSet::new();
+    for t in &w.tris {
+        let c = (w.pos[t[0].0 as usize] + w.pos[t[1].0 as usize] + w.pos[t[2].0 as usize]) / 3.0;
+        if pick(c) {
+            for k in 0..3 {
+                split.insert(key(t[k].0, t[(k + 1) % 3].0));
+            }
+        }
+    }
+    let mut mid_p: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let mut mid_t: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let tris = std::mem::take(&mut w.tris);
+    let mut out = Vec::with_capacity(tris.len() * 2);
+    for t in tris {
+        let mut mids: [Option<Corner>; 3] = [None; 3];
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if split.contains(&key(a.0, b.0)) {
+                let pk = key(a.0, b.0);
+                let p = *mid_p.entry(pk).or_insert_with(|| {
+                    w.pos.push((w.pos[a.0 as usize] + w.pos[b.0 as usize]) * 0.5);
+                    (w.pos.len() - 1) as u32
+                });
+                let tk = key(a.1, b.1);
+                let u = *mid_t.entry(tk).or_insert_with(|| {
+                    w.uv.push((w.uv[a.1 as usize] + w.uv[b.1 as usize]) * 0.5);
+                    (w.uv.len() - 1) as u32
+                });
+                mids[k] = Some((p, u));
+            }
+        }
+        match mids.iter().filter(|m| m.is_some()).count() {
+            0 => out.push(t),
+            3 => {
+                let [m0, m1, m2] = mids.map(|m| m.expect("three midpoints"));
+                out.push([t[0], m0, m2]);
+                out.push([m0, t[1], m1]);
+                out.push([m2, m1, t[2]]);
+                out.push([m0, m1, m2]);
+            }
+            1 => {
+                let k = mids.iter().position(|m| m.is_some()).expect("one midpoint");
+                let m = mids[k].expect("one midpoint");
+                let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                out.push([a, m, c]);
+                out.push([m, b, c]);
+            }
+            _ => {
+                // Two: rotate so that the unsplit edge is (c, a): edges (a, b) and (b, c) split.
+                let k = mids.iter().position(|m| m.is_none()).expect("one edge unsplit");
+                let (a, b, c) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
+                let mab = mids[(k + 1) % 3].expect("split");
+                let mbc = mids[(k + 2) % 3].expect("split");
+                out.push([mab, b, mbc]);
+                out.push([a, mab, mbc]);
+                out.push([a, mbc, c]);
+            }
+        }
+    }
+    w.tris = out;
+}
+
+/// The shortest path along edges from `from` to `to` (Dijkstra; ties broken by index).
+fn shortest_path(w: &Work, from: u32, to: u32) -> Vec<u32> {
+    let mut adj: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
+    for t in &w.tris {
+        for k in 0..3 {
+            let (a, b) = (t[k].0, t[(k + 1) % 3].0);
+            adj.entry(a).or_default().insert(b);
+            adj.entry(b).or_default().insert(a);
+        }
+    }
+    #[derive(PartialEq)]
+    struct Item(f64, u32);
+    impl Eq for Item {}
+    impl PartialOrd for Item {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Item {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+        }
+    }
+    let mut dist: BTreeMap<u32, f64> = BTreeMap::new();
+    let mut prev: BTreeMap<u32, u32> = BTreeMap::new();
+    let mut heap = BinaryHeap::new();
+    dist.insert(from, 0.0);
+    heap.push(Item(0.0, from));
+    while let Some(Item(d, v)) = heap.pop() {
+        if v == to {
+            break;
+        }
+        if d > dist[&v] {
+            continue;
+        }
+        for &n in &adj[&v] {
+            let nd = d + w.pos[v as usize].distance(w.pos[n as usize]);
+            if dist.get(&n).is_none_or(|&old| nd < old) {
+                dist.insert(n, nd);
+                prev.insert(n, v);
+                heap.push(Item(nd, n));
+            }
+        }
+    }
+    let mut path = vec![to];
+    while *path.last().expect("a path") != from {
+        path.push(prev[path.last().expect("a path")]);
+    }
+    path.reverse();
+    path
+}
+
+/// Duplicates the cut's interior positions for the triangles below the lip line, and builds the
+/// cavity behind the opening.
+fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
+    let n = path.len();
+    assert!(n >= 4, "a lip line of several edges");
+    let interior: BTreeMap<u32, usize> = path[1..n - 1].iter().enumerate().map(|(i, &p)| (p, i + 1)).collect();
+    let mut lower = path.to_vec();
+    for slot in lower.iter_mut().take(n - 1).skip(1) {
+        w.pos.push(w.pos[*slot as usize]);
+        *slot = (w.pos.len() - 1) as u32;
+    }
+    for t in &mut w.tris {
+        if !t.iter().any(|c| interior.contains_key(&c.0)) {
+            continue;
+        }
+        let c = (w.pos[t[0].0 as usize] + w.pos[t[1].0 as usize] + w.pos[t[2].0 as usize]) / 3.0;
+        if c.y < line_y(c.x) {
+            for corner in t.iter_mut() {
+                if let Some(&k) = interior.get(&corner.0) {
+                    corner.0 = lower[k];
+                }
+            }
+        }
+    }
+    // The cavity: behind each interior position of the cut, an upper and a lower row and a back row
+    // between them, deepest in the middle; fans close it at the corners. Texture coordinates are set
+    // by `texture` (the dark strip).
+    let mut m = Mouth { path: path.to_vec(), lower: lower.clone(), ..Mouth::default() };
+    let mut up_row = Vec::new();
+    let mut back_row = Vec::new();
+    let mut low_row = Vec::new();
+    for (k, &p) in path.iter().enumerate().take(n - 1).skip(1) {
+        let t = k as f64 / (n - 1) as f64;
+        let s = 4.0 * t * (1.0 - t);
+        let base = w.pos[p as usize];
+        let depth = 0.5 + 1.3 * s;
+        w.pos.push(base + DVec3::new(0.0, 0.7 * s, -depth * 0.6));
+        up_row.push((w.pos.len() - 1) as u32);
+        w.pos.push(base + DVec3::new(0.0, 0.0, -depth));
+        back_row.push((w.pos.len() - 1) as u32);
+        w.pos.push(base + DVec3::new(0.0, -0.7 * s, -depth * 0.6));
+        low_row.push((w.pos.len() - 1) as u32);
+    }
+    m.cavity_upper = up_row.clone();
+    m.cavity_upper.extend(&back_row);
+    m.cavity_lower = low_row.clone();
+    // Texture coordinate indices: one per cavity position, placed by `texture`; here the position
+    // index stands in and `texture` rewrites the corners marked with u32::MAX.
+    let mark = |p: u32| (p, u32::MAX);
+    let rows: [&[u32]; 5] = [&path[1..n - 1], &up_row, &back_row, &low_row, &lower[1..n - 1]];
+    let (cr, cl) = (path[0], path[n - 1]);
+    for r in 0..4 {
+        let (a, b) = (rows[r], rows[r + 1]);
+        for k in 0..a.len() - 1 {
+            w.tris.push([mark(a[k]), mark(a[k + 1]), mark(b[k + 1])]);
+            w.tris.push([mark(a[k]), mark(b[k + 1]), mark(b[k])]);
+        }
+        let last = a.len() - 1;
+        w.tris.push([mark(cr), mark(a[0]), mark(b[0])]);
+        w.tris.push([mark(a[last]), mark(cl), mark(b[last])]);
+    }
+    // Orient each cavity triangle to face forward (into the open mouth).
+    for t in w.tris.iter_mut().filter(|t| t[0].1 == u32::MAX) {
+        let [a, b, c] = t.map(|c| w.pos[c.0 as usize]);
+        if (b - a).cross(c - a).z < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    m
+}
+
+/// Crops the photo to what the mesh uses, resizes it to [`TEXTURE_WIDTH`], adds the cavity's dark
+/// strip below, remaps every texture coordinate, and returns the JPEG.
+fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
+    let img = image::load_from_memory_with_format(jpg, image::ImageFormat::Jpeg).expect("james.jpg decodes").to_rgb8();
+    let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
+    let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 != u32::MAX).map(|c| c.1).collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (iw, ih, 0.0f64, 0.0f64);
+    for &t in &used {
+        let uv = w.uv[t as usize];
+        let (x, y) = (uv.x * iw, (1.0 - uv.y) * ih);
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    let margin = 8.0;
+    let (cx, cy) = (((x0 - margin).floor()).max(0.0), ((y0 - margin).floor()).max(0.0));
+    let (cw, ch) = (((x1 + margin).ceil()).min(iw) - cx, ((y1 + margin).ceil()).min(ih) - cy);
+    let crop = image::imageops::crop_imm(&img, cx as u32, cy as u32, cw as u32, ch as u32).to_image();
+    let ow = TEXTURE_WIDTH;
+    let oh = (ch * f64::from(ow) / cw).round() as u32;
+    let resized = image::imageops::resize(&crop, ow, oh, image::imageops::FilterType::Lanczos3);
+    let total_h = oh + STRIP_ROWS;
+    let mut out = image::RgbImage::new(ow, total_h);
+    image::imageops::replace(&mut out, &resized, 0, 0);
+    // The strip: dark red at its top (lips' inside) to near black at its bottom (the throat).
+    for y in 0..STRIP_ROWS {
+        let f = f64::from(y) / f64::from(STRIP_ROWS - 1);
+        let rgb = [(70.0 - 58.0 * f) as u8, (28.0 - 24.0 * f) as u8, (30.0 - 25.0 * f) as u8];
+        for x in 0..ow {
+            out.put_pixel(x, oh + y, image::Rgb(rgb));
+        }
+    }
+    let th = f64::from(total_h);
+    for uv in &mut w.uv {
+        let (x, y) = (uv.x * iw, (1.0 - uv.y) * ih);
+        let (nx, ny) = ((x - cx) / cw * f64::from(ow), (y - cy) / ch * f64::from(oh));
+        *uv = DVec2::new(nx / f64::from(ow), 1.0 - ny / th);
+    }
+    // Cavity coordinates: along the strip by position along the cut, down it by depth.
+    let n = mouth.path.len();
+    let row_of = |p: u32| -> Option<(usize, f64)> {
+        let k = mouth.cavity_upper.iter().position(|&q| q == p);
+        let per = n - 2;
+        if let Some(k) = k {
+            return Some(if k < per { (k + 1, 0.45) } else { (k - per + 1, 0.8) });
+        }
+        let k = mouth.cavity_lower.iter().position(|&q| q == p)?;
+        Some((k + 1, 0.45))
+    };
+    let mut cav_uv: BTreeMap<u32, u32> = BTreeMap::new();
+    for t in &mut w.tris {
+        for c in t.iter_mut().filter(|c| c.1 == u32::MAX) {
+            let p = c.0;
+            let (k, depth) = row_of(p).unwrap_or_else(|| {
+                let k = mouth.path.iter().position(|&q| q == p).or_else(|| mouth.lower.iter().position(|&q| q == p));
+                (k.expect("a cavity corner on the cut"), 0.25)
+            });
+            let u = (0.05 + 0.9 * k as f64 / (n - 1) as f64).clamp(0.0, 1.0);
+            let v = 1.0 - (f64::from(oh) + 4.0 + depth * f64::from(STRIP_ROWS - 8)) / th;
+            let key = p;
+            let next = w.uv.len() as u32;
+            let idx = *cav_uv.entry(key).or_insert(next);
+            if idx == next {
+                w.uv.push(DVec2::new(u, v));
+            }
+            c.1 = idx;
+        }
+    }
+    let mut bytes = Vec::new();
+    let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY);
+    out.write_with_encoder(enc).expect("the texture encodes");
+    bytes
+}
+
+/// Formats a number with at most `decimals` decimals, no trailing zeros, no `-0`.
+fn num(x: f64, decimals: usize) -> String {
+    let mut s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    if s == "-0" { "0".to_string() } else { s }
+}
+
+/// The OBJ: positions in cm to 0.001, texture coordinates to 1e-5, triangles.
+pub fn obj_text(w: &Work) -> String {
+    let mut s = String::with_capacity(w.pos.len() * 26 + w.uv.len() * 18 + w.tris.len() * 30);
+    s += "# facecast \"james\" face: made by tools/james-face from menpo3d 0.8.6's james.obj, do not edit by hand\n";
+    s += &format!(
+        "# {} positions, {} texture coordinates, {} triangles; +x the face's left, +y up, +z forward, cm\n",
+        w.pos.len(),
+        w.uv.len(),
+        w.tris.len()
+    );
+    s += "o james\n";
+    for p in &w.pos {
+        s += &format!("v {} {} {}\n", num(p.x, 3), num(p.y, 3), num(p.z, 3));
+    }
+    for t in &w.uv {
+        s += &format!("vt {} {}\n", num(t.x.clamp(0.0, 1.0), 5), num(t.y.clamp(0.0, 1.0), 5));
+    }
+    for t in &w.tris {
+        s += &format!("f {}/{} {}/{} {}/{}\n", t[0].0 + 1, t[0].1 + 1, t[1].0 + 1, t[1].1 + 1, t[2].0 + 1, t[2].1 + 1);
+    }
+    s
+}
+
+/// Pretty JSON with arrays of numbers on one line.
+fn json_text(v: &serde_json::Value) -> String {
+    fn go(v: &serde_json::Value, indent: usize, out: &mut String) {
+        let pad = "  ".repeat(indent + 1);
+        match v {
+            serde_json::Value::Object(m) if !m.is_empty() => {
+                out.push_str("{\n");
+                for (i, (k, x)) in m.iter().enumerate() {
+                    out.push_str(&pad);
+                    out.push_str(&serde_json::to_string(k).expect("a key"));
+                    out.push_str(": ");
+                    go(x, indent + 1, out);
+                    out.push_str(if i + 1 < m.len() { ",\n" } else { "\n" });
+                }
+                out.push_str(&"  ".repeat(indent));
+                out.push('}');
+            }
+            serde_json::Value::Array(a) if !a.is_empty() && !a.iter().all(serde_json::Value::is_number) => {
+                out.push_str("[\n");
+                for (i, x) in a.iter().enumerate() {
+                    out.push_str(&pad);
+                    go(x, indent + 1, out);
+                    out.push_str(if i + 1 < a.len() { ",\n" } else { "\n" });
+                }
+                out.push_str(&"  ".repeat(indent));
+                out.push(']');
+            }
+            serde_json::Value::Array(a) => {
+                let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+                out.push('[');
+                out.push_str(&items.join(", "));
+                out.push(']');
+            }
+            x => out.push_str(&x.to_string()),
+        }
+    }
+    let mut out = String::new();
+    go(v, 0, &mut out);
+    out
+}

@@ -1,0 +1,176 @@
+//! The folder's README: what the face is, where it comes from, and every rule that made it.
+
+use peri_engine::face::manifest::Manifest;
+use peri_engine::model::Mesh;
+
+use crate::{Built, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
+
+fn f(x: f32) -> String {
+    format!("{x:.3}")
+}
+
+pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
+    let p = |name: &str| parsed.positions[m.feature_points[name] as usize];
+    let irisd = p("3.1").y - p("3.3").y;
+    let es = p("3.5").x - p("3.6").x;
+    let ens = p("3.5").y - p("9.15").y;
+    let mns = p("9.15").y - p("2.2").y;
+    let mw = p("8.3").x - p("8.4").x;
+    let mut s = String::new();
+    s += "# `james`: a scanned head for facecast\n\n";
+    s += "The \"james\" head scan that ships in the `menpo3d` 0.8.6 source package (PyPI, BSD-3-Clause; its \
+          licence is copied here as `LICENSE.txt`), converted into a facecast face folder \
+          (`docs/model-format.md`) by `tools/james-face`. Do not edit these files by hand: fetch the inputs \
+          and re-run the converter, which writes the same bytes every time:\n\n";
+    s += "```sh\ntools/assets/fetch.sh                # PyPI menpo3d==0.8.6 (SHA-256 checked) -> target/assets-cache/james/\n\
+          cargo run -p james-face --release -- target/assets-cache assets/faces/james\n```\n\n";
+    s += "`cargo test -p james-face` regenerates the folder and compares it byte for byte when the cache is \
+          present (and says it skipped that check when it is not), and loads the committed folder with \
+          `Face::load_dir`.\n\n";
+    s += "## Files\n\n| file | what |\n|---|---|\n";
+    s += &format!(
+        "| `mesh.obj` | {} positions, {} texture coordinates, {} triangles (the scan: {} positions, {} triangles) |\n",
+        parsed.positions.len(),
+        b.work.uv.len(),
+        parsed.triangles.len(),
+        b.scan_positions,
+        b.scan_triangles
+    );
+    s += &format!(
+        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, and a {}-row dark strip below it for the mouth cavity |\n",
+        b.texture_size.0,
+        b.texture_size.1,
+        crate::STRIP_ROWS
+    );
+    s += "| `face.json` | the manifest: feature points, regions, rig, `animates` |\n";
+    s += "| `LICENSE.txt` | menpo3d's BSD-3-Clause licence, which covers the scan |\n\n";
+    s += "## How it is made\n\n";
+    s += "**Landmarks.** `james.ljson` holds the 68 iBUG points in 3D, grouped as chin 0–16, eye 17–22, eye 23–28, \
+          brow 29–33, nose 34–42, brow 43–47, mouth 48–67; the converter reorders them to the usual iBUG numbering \
+          (jaw 0–16, brows 17–26, nose 27–35, eyes 36–47, outer lip 48–59, inner lip 60–67). Below, landmark numbers \
+          are iBUG's; the face's right side carries the low numbers (36 is the right eye's outer corner).\n\n";
+    s += "**Axes and units.** The scan is in millimetres, roughly +y up and +z forward, turned a little. The x axis \
+          is the mean of the unit vectors from 27 landmark pairs' right point to their left point (jaw, brows, eyes, \
+          nostrils, lips); y is the direction from the outer lip's centre to the eyes' centre, made perpendicular to \
+          x; z = x × y. The origin is the centre of the twelve eye landmarks; positions are scaled by 0.1 to \
+          centimetres.\n\n";
+    s += &format!(
+        "**Trimming.** Triangles with a corner more than {TRIM_BELOW_CHIN} cm below the chin (landmark 8) are \
+         dropped (the shirt collar and the lower neck), and unused positions and texture coordinates with them.\n\n"
+    );
+    s += "**Refinement.** The scan's edges are about 4 mm long. Triangles whose centroid lies within an ellipse \
+          around each eye (semi-axes 2.4 × 1.5 cm, in front of the eye) or the mouth (3.6 × 1.6 cm) are split in four \
+          at their edge midpoints, neighbours in two or three so no edge is left half split; the eyes get a second \
+          pass (2.4 × 1.1 cm). New positions and texture coordinates are the midpoints, so the shape does not change; \
+          the lids and lips just get rows to move.\n\n";
+    s += &format!(
+        "**The mouth cut.** The lips of the scan are closed and one surface. The cut runs along mesh edges (shortest \
+         paths) from the outer lip corner 48 through the positions nearest the midpoints of the inner-lip pairs \
+         61/67, 62/66, 63/65 to the corner 54: {} positions. Every one but the two corners is duplicated; triangles \
+         whose centroid lies below the cut's polyline take the lower copy. Behind the cut lies a cavity: for every \
+         interior cut position an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
+         and below, closed at the corners by fans, textured by the dark strip under the photo. The upper and back \
+         rows stay with the head, the lower row turns with the jaw.\n\n",
+        b.mouth.path.len()
+    );
+    s += "**Eyes.** The scan's eyes are part of its surface (no eyeballs). For each eye, the lids are the polylines \
+          through its six landmarks (corner, two upper, corner, two lower). The upper lid region holds the \
+          positions between the corners, in front of the eye, from just above the lower lid line up to 6 mm above \
+          the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and every region position by the \
+          engine's raised cosine of radius IRISD0, which squeezes the opening onto the lower lid in the middle of \
+          the eye. The lower lid region is the band 4 mm under the lower lid line. Because the engine's eyelid \
+          radius is one IRISD0 and the eye is wider than that, the lid closes over the iris but not all the way to \
+          the corners.\n\n";
+    s += &format!(
+        "**Jaw.** The hinge is on the midline, at the height of jaw landmarks 1 and 15 (below the ears) and 1 cm \
+         behind them: ({:.3}, {:.3}, {:.3}). The jaw holds {} positions: the lower-lip copies of the cut, the \
+         cavity's lower row, and every position below the cut's line in front of the lip corners or below a plane \
+         rising from the corners to 1 cm under the hinge behind them, down to 2 cm under the chin and not behind \
+         the hinge.\n\n",
+        b.jaw.0[0],
+        b.jaw.0[1],
+        b.jaw.0[2],
+        b.jaw.1.len()
+    );
+    s += &format!(
+        "**Head.** The neck pivot 7.1 is a position of its own that no triangle uses, on the midline 1 cm above \
+         the chin and 1 cm behind halfway between the chin and jaw landmarks 0/16: ({:.3}, {:.3}, {:.3}).\n\n",
+        b.head_pivot[0], b.head_pivot[1], b.head_pivot[2]
+    );
+    s += "**Regions.**\n\n| region | FAPs | positions |\n|---|---|---|\n";
+    for r in &m.regions {
+        let faps: Vec<String> = r.faps.iter().map(|f| f.to_string()).collect();
+        s += &format!("| `{}` | {} | {} |\n", r.name, faps.join(", "), r.vertices.len());
+    }
+    s += "\n`upper_lip`: positions between the corners (0.3 cm beyond), above the cut up to 85 % of the way to the \
+          nose base, plus the cut's upper copies and the cavity's upper and back rows. `lower_lip`: below the cut \
+          down to 70 % of the way to the chin, plus the lower copies and the cavity's lower row. `skin`: everything \
+          but the eye openings and the cavity, for the brow, cheek and nose FAPs. The other FAPs (jaw thrust and \
+          shift, lip corners, chin) may move any position within their radius.\n\n";
+    let _ = (REGION_FAPS, SKIN_FAPS);
+    let na: Vec<String> = NOT_ANIMATED.iter().map(|f| f.to_string()).collect();
+    s += &format!(
+        "**Animates.** Every low-level FAP but {}: eyeballs and pupils (no eyeballs in the scan), the tongue (no \
+         tongue), the ears (under the hair).\n\n",
+        na.join(", ")
+    );
+    s += "## Feature points\n\n| point | rule | x | y | z |\n|---|---|---|---|---|\n";
+    let rules = [
+        ("2.1", "position nearest landmark 8 (bottom of the chin)"),
+        ("2.2", "upper copy of the cut position nearest the midpoint of 62/66"),
+        ("2.3", "lower copy of the same"),
+        ("2.4", "the cut's left corner (= 8.3)"),
+        ("2.5", "the cut's right corner (= 8.4)"),
+        ("2.6", "upper copy of the cut position nearest the midpoint of 63/65"),
+        ("2.7", "upper copy of the cut position nearest the midpoint of 61/67"),
+        ("2.8", "lower copy of 2.6's cut position"),
+        ("2.9", "lower copy of 2.7's cut position"),
+        ("2.10", "front-most position within 4 mm (seen from the front) of 40 % of the way from 2.1 to 8.2"),
+        ("3.1", "nearest the midpoint of 43/44 (left upper lid)"),
+        ("3.2", "nearest the midpoint of 37/38"),
+        ("3.3", "nearest the midpoint of 46/47 (left lower lid)"),
+        ("3.4", "nearest the midpoint of 40/41"),
+        ("3.5", "front-most within 3 mm of the centre of 42–47 (left pupil)"),
+        ("3.6", "front-most within 3 mm of the centre of 36–41"),
+        ("3.7", "nearest 45 (left eye, outer corner)"),
+        ("3.8", "nearest 36"),
+        ("3.11", "nearest 42 (left eye, inner corner)"),
+        ("3.12", "nearest 39"),
+        ("4.1", "nearest 22 (left brow, inner)"),
+        ("4.2", "nearest 21"),
+        ("4.3", "nearest 24 (left brow, middle)"),
+        ("4.4", "nearest 19"),
+        ("4.5", "nearest 26 (left brow, outer)"),
+        ("4.6", "nearest 17"),
+        ("5.1", "front-most within 4 mm of x halfway from 54 to jaw 12, y halfway from 54 to 33"),
+        ("5.2", "the same from 48 and jaw 4"),
+        ("5.3", "front-most within 4 mm of x of 46, y 45 % of the way from the lower lid (46/47) to 33"),
+        ("5.4", "the same from 40 and 40/41"),
+        ("7.1", "a position of its own (see Head)"),
+        ("8.1", "nearest 51 (upper lip, middle)"),
+        ("8.2", "nearest 57 (lower lip, middle)"),
+        ("8.3", "the cut's left corner, nearest 54"),
+        ("8.4", "the cut's right corner, nearest 48"),
+        ("8.5", "nearest the midpoint of 52/53"),
+        ("8.6", "nearest the midpoint of 49/50"),
+        ("8.7", "nearest the midpoint of 55/56"),
+        ("8.8", "nearest the midpoint of 58/59"),
+        ("9.1", "nearest 35 (left nostril)"),
+        ("9.2", "nearest 31"),
+        ("9.3", "nearest 30 (nose tip)"),
+        ("9.15", "nearest 33 (nose base)"),
+    ];
+    for (name, rule) in rules {
+        let q = p(name);
+        s += &format!("| {name} | {rule} | {} | {} | {} |\n", f(q.x), f(q.y), f(q.z));
+    }
+    s += "\n## FAPU\n\n| FAPU | from | cm |\n|---|---|---|\n";
+    s += &format!("| IRISD0 | 3.1.y − 3.3.y | {} |\n", f(irisd));
+    s += &format!("| ES0 | 3.5.x − 3.6.x | {} |\n", f(es));
+    s += &format!("| ENS0 | 3.5.y − 9.15.y | {} |\n", f(ens));
+    s += &format!("| MNS0 | 9.15.y − 2.2.y | {} |\n", f(mns));
+    s += &format!("| MW0 | 8.3.x − 8.4.x | {} |\n", f(mw));
+    s += "\n## Licence\n\nThe scan (mesh, texture, landmarks) is part of menpo3d, © the menpo team, BSD-3-Clause: \
+          see `LICENSE.txt`. The conversion program is facecast's (MIT OR Apache-2.0).\n";
+    s
+}
