@@ -29,6 +29,8 @@ pub const STRIP_ROWS: u32 = 32;
 pub const JPEG_QUALITY: u8 = 90;
 /// Positions lower than this far below the chin (2.1) are trimmed, cm.
 pub const TRIM_BELOW_CHIN: f64 = 3.5;
+/// Up to this far above the chin, triangles coloured like the shirt are trimmed, cm.
+pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 
 /// The FAPs this face does not animate: eyeballs and pupils (23–30: the scan's eyes are part of its
 /// surface), the tongue (43–47: no tongue), the ears (65–68: under the hair).
@@ -316,10 +318,27 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     let scan_positions = w.pos.len();
     let scan_triangles = w.tris.len();
 
-    // Trim below the neck.
+    // Trim below the neck, and the shirt collar: below 2.5 cm over the chin, triangles whose photo colour at the
+    // centroid is not skin (blue at least red − 10 and not dark, or bright and nearly grey); then
+    // keep the largest connected piece.
+    let photo = decode(&inputs.jpg);
     let chin_y = lm[8].y;
     let cut = chin_y - TRIM_BELOW_CHIN;
-    w.tris.retain(|t| t.iter().all(|&(p, _)| w.pos[p as usize].y >= cut));
+    w.tris.retain(|t| {
+        if t.iter().any(|&(p, _)| w.pos[p as usize].y < cut) {
+            return false;
+        }
+        let c = t.iter().fold(DVec3::ZERO, |s, &(p, _)| s + w.pos[p as usize]) / 3.0;
+        if c.y >= chin_y + COLLAR_ABOVE_CHIN {
+            return true;
+        }
+        let uv = t.iter().fold(DVec2::ZERO, |s, &(_, u)| s + w.uv[u as usize]) / 3.0;
+        let [r, g, b] = sample(&photo, uv);
+        let (hi, lo) = (r.max(g).max(b), r.min(g).min(b));
+        let shirt = (b + 10.0 >= r && (r + g + b) / 3.0 > 60.0) || (hi > 120.0 && hi - lo < 0.25 * hi);
+        !shirt
+    });
+    keep_largest_piece(&mut w);
     compact(&mut w);
 
     // Refine around the eyes (twice) and the mouth (once), so lids and lips have rows to move.
@@ -523,6 +542,43 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         texture_size: size,
     };
     (built, texture)
+}
+
+fn decode(jpg: &[u8]) -> image::RgbImage {
+    image::load_from_memory_with_format(jpg, image::ImageFormat::Jpeg).expect("james.jpg decodes").to_rgb8()
+}
+
+/// The photo's colour at a texture coordinate (nearest pixel).
+fn sample(img: &image::RgbImage, uv: DVec2) -> [f64; 3] {
+    let x = ((uv.x * f64::from(img.width())) as u32).min(img.width() - 1);
+    let y = (((1.0 - uv.y) * f64::from(img.height())) as u32).min(img.height() - 1);
+    img.get_pixel(x, y).0.map(f64::from)
+}
+
+/// Keeps only the triangles of the largest piece connected through shared positions.
+fn keep_largest_piece(w: &mut Work) {
+    let mut parent: Vec<u32> = (0..w.pos.len() as u32).collect();
+    fn root(parent: &mut [u32], mut i: u32) -> u32 {
+        while parent[i as usize] != i {
+            parent[i as usize] = parent[parent[i as usize] as usize];
+            i = parent[i as usize];
+        }
+        i
+    }
+    for t in &w.tris {
+        for k in 1..3 {
+            let (a, b) = (root(&mut parent, t[0].0), root(&mut parent, t[k].0));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut count: BTreeMap<u32, usize> = BTreeMap::new();
+    for t in &w.tris {
+        *count.entry(root(&mut parent, t[0].0)).or_default() += 1;
+    }
+    let Some((&big, _)) = count.iter().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))) else { return };
+    w.tris.retain(|t| root(&mut parent, t[0].0) == big);
 }
 
 fn image_size(jpeg: &[u8]) -> (u32, u32) {
@@ -821,20 +877,17 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
         w.tris.push([mark(cr), mark(a[0]), mark(b[0])]);
         w.tris.push([mark(a[last]), mark(cl), mark(b[last])]);
     }
-    // Orient each cavity triangle to face forward (into the open mouth).
-    for t in w.tris.iter_mut().filter(|t| t[0].1 == u32::MAX) {
-        let [a, b, c] = t.map(|c| w.pos[c.0 as usize]);
-        if (b - a).cross(c - a).z < 0.0 {
-            t.swap(1, 2);
-        }
-    }
+    // Two-sided: every cavity triangle also with the opposite winding, so the renderer's back-face
+    // culling never opens a hole when the lips and the jaw fold the strips over.
+    let back: Vec<[Corner; 3]> = w.tris.iter().filter(|t| t[0].1 == u32::MAX).map(|t| [t[0], t[2], t[1]]).collect();
+    w.tris.extend(back);
     m
 }
 
 /// Crops the photo to what the mesh uses, resizes it to [`TEXTURE_WIDTH`], adds the cavity's dark
 /// strip below, remaps every texture coordinate, and returns the JPEG.
 fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
-    let img = image::load_from_memory_with_format(jpg, image::ImageFormat::Jpeg).expect("james.jpg decodes").to_rgb8();
+    let img = decode(jpg);
     let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
     let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 != u32::MAX).map(|c| c.1).collect();
     let (mut x0, mut y0, mut x1, mut y1) = (iw, ih, 0.0f64, 0.0f64);

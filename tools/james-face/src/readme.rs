@@ -3,7 +3,7 @@
 use peri_engine::face::manifest::Manifest;
 use peri_engine::model::Mesh;
 
-use crate::{Built, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
+use crate::{Built, COLLAR_ABOVE_CHIN, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
 
 fn f(x: f32) -> String {
     format!("{x:.3}")
@@ -56,7 +56,10 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
           centimetres.\n\n";
     s += &format!(
         "**Trimming.** Triangles with a corner more than {TRIM_BELOW_CHIN} cm below the chin (landmark 8) are \
-         dropped (the shirt collar and the lower neck), and unused positions and texture coordinates with them.\n\n"
+         dropped (the lower neck), and so are triangles centred less than {COLLAR_ABOVE_CHIN} cm above the chin \
+         whose photo colour at the centroid is the shirt's, not skin (blue at least red − 10 with a mean over 60, \
+         or brightest channel over 120 with all three within 25 % of it); then only the largest connected piece \
+         is kept, and unused positions and texture coordinates go with the rest.\n\n"
     );
     s += "**Refinement.** The scan's edges are about 4 mm long. Triangles whose centroid lies within an ellipse \
           around each eye (semi-axes 2.4 × 1.5 cm, in front of the eye) or the mouth (3.6 × 1.6 cm) are split in four \
@@ -69,7 +72,8 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
          61/67, 62/66, 63/65 to the corner 54: {} positions. Every one but the two corners is duplicated; triangles \
          whose centroid lies below the cut's polyline take the lower copy. Behind the cut lies a cavity: for every \
          interior cut position an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
-         and below, closed at the corners by fans, textured by the dark strip under the photo. The upper and back \
+         and below, closed at the corners by fans, textured by the dark strip under the photo, and two-sided (every \
+         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper and back \
          rows stay with the head, the lower row turns with the jaw.\n\n",
         b.mouth.path.len()
     );
