@@ -29,6 +29,8 @@ pub const STRIP_ROWS: u32 = 32;
 pub const JPEG_QUALITY: u8 = 90;
 /// Positions lower than this far below the chin (2.1) are trimmed, cm.
 pub const TRIM_BELOW_CHIN: f64 = 3.5;
+/// Beside the lip corners the jaw's upper edge runs down and out by this slope (a marionette line).
+pub const JAW_SIDE_SLOPE: f64 = 0.8;
 /// Up to this far above the chin, triangles coloured like the shirt are trimmed, cm.
 pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 
@@ -462,7 +464,8 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
             continue;
         }
         let p = w.pos[i as usize];
-        let bound = line_y(p.x) + (corners.z - p.z).max(0.0) * rise;
+        let outside = (p.x - w.pos[corner_l as usize].x).max(w.pos[corner_r as usize].x - p.x).max(0.0);
+        let bound = line_y(p.x) - JAW_SIDE_SLOPE * outside + (corners.z - p.z).max(0.0) * rise;
         if p.y < bound && p.y > c.y - 2.0 && p.z > jaw_pivot.z {
             jaw.push(i);
         }

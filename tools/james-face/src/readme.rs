@@ -3,7 +3,7 @@
 use peri_engine::face::manifest::Manifest;
 use peri_engine::model::Mesh;
 
-use crate::{Built, COLLAR_ABOVE_CHIN, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
+use crate::{Built, COLLAR_ABOVE_CHIN, JAW_SIDE_SLOPE, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
 
 fn f(x: f32) -> String {
     format!("{x:.3}")
@@ -88,8 +88,9 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
     s += &format!(
         "**Jaw.** The hinge is on the midline, at the height of jaw landmarks 1 and 15 (below the ears) and 1 cm \
          behind them: ({:.3}, {:.3}, {:.3}). The jaw holds {} positions: the lower-lip copies of the cut, the \
-         cavity's lower row, and every position below the cut's line in front of the lip corners or below a plane \
-         rising from the corners to 1 cm under the hinge behind them, down to 2 cm under the chin and not behind \
+         cavity's lower row, and every position below an edge that follows the cut's line between the lip corners, \
+         runs down and out beside them with slope {JAW_SIDE_SLOPE} (so the cheeks beside the mouth stay and the \
+         stretch falls along the marionette lines), and rises behind the corners' depth towards 1 cm under the hinge, down to 2 cm under the chin and not behind \
          the hinge.\n\n",
         b.jaw.0[0],
         b.jaw.0[1],
