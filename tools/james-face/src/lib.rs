@@ -175,7 +175,7 @@ impl Frame {
             let n = r.clone().count() as f64;
             r.fold(DVec3::ZERO, |s, i| s + l[i]) / n
         };
-        let up = mean(36..=47) - mean(48..=59);
+        let up = DVec3::Y;
         let y = (up - x * up.dot(x)).normalize();
         let z = x.cross(y);
         Frame { origin: mean(36..=47), axes: [x, y, z], scale: 0.1 }
@@ -249,8 +249,8 @@ pub fn generate(inputs: &Inputs) -> Generated {
         name: NAME.to_string(),
         description: "The \"james\" head scan of the menpo3d 0.8.6 package (BSD-3-Clause), converted by \
                       tools/james-face: a real, textured, neutral adult head with a cut mouth over a dark \
-                      cavity, lids that close over the scanned eyes, and MPEG-4 feature points from its 68 \
-                      landmarks."
+                      cavity, upper lids that close over the middle of the scanned eyes, and MPEG-4 feature \
+                      points from its 68 landmarks."
             .to_string(),
         mesh: "mesh.obj".to_string(),
         texture: "texture.jpg".to_string(),

@@ -51,8 +51,9 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
           are iBUG's; the face's right side carries the low numbers (36 is the right eye's outer corner).\n\n";
     s += "**Axes and units.** The scan is in millimetres, roughly +y up and +z forward, turned a little. The x axis \
           is the mean of the unit vectors from 27 landmark pairs' right point to their left point (jaw, brows, eyes, \
-          nostrils, lips); y is the direction from the outer lip's centre to the eyes' centre, made perpendicular to \
-          x; z = x × y. The origin is the centre of the twelve eye landmarks; positions are scaled by 0.1 to \
+          nostrils, lips): the scan's face is turned about 5.5° (yaw) and rolled 1.4°, and this turns it front-on. y is the \
+          scan's own +y made perpendicular to x (the scan is upright; making the mouth-to-eyes line vertical \
+          instead tipped the head 5° forward and made him look down more); z = x × y. The origin is the centre of the twelve eye landmarks; positions are scaled by 0.1 to \
           centimetres.\n\n";
     s += &format!(
         "**Trimming.** Triangles with a corner more than {TRIM_BELOW_CHIN} cm below the chin (landmark 8) are \
@@ -82,9 +83,16 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
           positions between the corners, in front of the eye, from just above the lower lid line up to 6 mm above \
           the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and every region position by the \
           engine's raised cosine of radius IRISD0, which squeezes the opening onto the lower lid in the middle of \
-          the eye. The lower lid region is the band 4 mm under the lower lid line. Because the engine's eyelid \
-          radius is one IRISD0 and the eye is wider than that, the lid closes over the iris but not all the way to \
-          the corners.\n\n";
+          the eye. The lower lid region is the band 4 mm under the lower lid line.\n\n";
+    s += &format!(
+        "**What the lids cannot do.** The engine's eyelid radius is one IRISD0 ({} cm here: the scan's lids are \
+         low, he looks down a little), and the eye is {} cm from corner to corner, so only the middle of the lid, \
+         a notch a few millimetres either side of 3.1, comes down: FAP19/20 = 1024 brings 3.1/3.2 to the lower lid \
+         but leaves the eye open towards its corners. A closed eye needs a wider horizontal falloff for FAP19–22 \
+         in the engine (`deform::radius`), not a change here.\n\n",
+        f(irisd),
+        f(p("3.7").x - p("3.11").x)
+    );
     s += &format!(
         "**Jaw.** The hinge is on the midline, at the height of jaw landmarks 1 and 15 (below the ears) and 1 cm \
          behind them: ({:.3}, {:.3}, {:.3}). The jaw holds {} positions: the lower-lip copies of the cut, the \
