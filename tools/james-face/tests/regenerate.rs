@@ -1,6 +1,7 @@
 //! The committed folder loads and animates; and, when the fetched inputs are present, it is exactly
 //! what the converter makes from them.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use fap_codec::{FapFrame, FeaturePoint};
@@ -32,9 +33,11 @@ fn files_in(dir: &Path) -> Vec<String> {
 }
 
 #[test]
-fn the_committed_folder_is_what_the_converter_makes() {
+fn the_committed_folder_is_what_the_converter_makes_when_the_inputs_are_fetched() {
     let Ok(inputs) = james_face::Inputs::read(&cache()) else {
-        eprintln!(
+        // Through the stderr handle, not eprintln!, so that the test harness does not capture it.
+        let _ = writeln!(
+            std::io::stderr(),
             "SKIPPED: no fetched inputs under {} (fresh clones have none; run tools/assets/fetch.sh to check the \
              committed folder against the converter)",
             cache().display()
