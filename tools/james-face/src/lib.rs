@@ -25,6 +25,10 @@ pub const NAME: &str = "james";
 pub const TEXTURE_WIDTH: u32 = 1024;
 /// Rows added under the photo for the mouth cavity's dark strip.
 pub const STRIP_ROWS: u32 = 32;
+/// Rows added under the cavity strip for the tongue's colour.
+pub const TONGUE_ROWS: u32 = 16;
+/// The tongue grid: columns across and rows from tip to back.
+pub const TONGUE_GRID: (usize, usize) = (8, 4);
 /// JPEG quality of the texture.
 pub const JPEG_QUALITY: u8 = 90;
 /// Positions lower than this far below the chin (2.1) are trimmed, cm.
@@ -35,17 +39,18 @@ pub const JAW_SIDE_SLOPE: f64 = 0.8;
 pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 
 /// The FAPs this face does not animate: eyeballs and pupils (23–30: the scan's eyes are part of its
-/// surface), the tongue (43–47: no tongue), the ears (65–68: under the hair).
-pub const NOT_ANIMATED: [u8; 17] = [23, 24, 25, 26, 27, 28, 29, 30, 43, 44, 45, 46, 47, 65, 66, 67, 68];
+/// surface), the ears (65–68: under the hair).
+pub const NOT_ANIMATED: [u8; 12] = [23, 24, 25, 26, 27, 28, 29, 30, 65, 66, 67, 68];
 
 /// The FAPs confined to each region, by region name.
-pub const REGION_FAPS: [(&str, &[u8]); 6] = [
+pub const REGION_FAPS: [(&str, &[u8]); 7] = [
     ("upper_lid_l", &[19]),
     ("lower_lid_l", &[21]),
     ("upper_lid_r", &[20]),
     ("lower_lid_r", &[22]),
     ("upper_lip", &[4, 8, 9, 17, 51, 55, 56]),
     ("lower_lip", &[5, 10, 11, 16, 52, 57, 58]),
+    ("tongue", &[43, 44, 45, 46]),
 ];
 
 /// FAPs confined to the skin (everything but the eye openings and the mouth cavity), so brows, cheeks
@@ -199,6 +204,8 @@ pub struct Mouth {
     pub cavity_upper: Vec<u32>,
     /// The cavity's lower rows (turn with the jaw).
     pub cavity_lower: Vec<u32>,
+    /// The tongue's grid positions, row by row from the tip, [`TONGUE_GRID`].0 + 1 to a row.
+    pub tongue: Vec<u32>,
 }
 
 /// Everything about the built face that the manifest and the README need.
@@ -260,6 +267,7 @@ pub fn generate(inputs: &Inputs) -> Generated {
         rig: RigEntry {
             jaw: Some(PartEntry { pivot: f32s(built.jaw.0), vertices: built.jaw.1.clone() }),
             head: Some(HeadEntry { pivot: f32s(built.head_pivot), vertices: None }),
+            tongue: built.mouth.tongue.clone(),
             ..RigEntry::default()
         },
         peris: Vec::new(),
@@ -371,7 +379,8 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     }
     let line: Vec<DVec3> = path.iter().map(|&p| w.pos[p as usize]).collect();
     let line_y = move |x: f64| interpolate_y(&line, x);
-    let mouth = cut_mouth(&mut w, &path, &line_y);
+    let mut mouth = cut_mouth(&mut w, &path, &line_y);
+    add_tongue(&mut w, &mut mouth, &line_y);
     let lower_of = |p: u32| mouth.lower[mouth.path.iter().position(|&q| q == p).expect("on the cut")];
 
     // Feature points on the lips.
@@ -397,6 +406,13 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     fps.insert("8.6".into(), snap(mid(49, 50)));
     fps.insert("8.7".into(), snap(mid(55, 56)));
     fps.insert("8.8".into(), snap(mid(58, 59)));
+    // The tongue: tip, body, left and right borders on its grid.
+    let (cols, rows) = TONGUE_GRID;
+    let grid = |i: usize, j: usize| mouth.tongue[j * (cols + 1) + i];
+    fps.insert("6.1".into(), grid(cols / 2, 0));
+    fps.insert("6.2".into(), grid(cols / 2, rows - 1));
+    fps.insert("6.3".into(), grid(cols, rows / 2));
+    fps.insert("6.4".into(), grid(0, rows / 2));
     let chin = snap(lm[8]);
     fps.insert("2.1".into(), chin);
     // 2.10: the front of the chin, 40 % of the way from 2.1 up to the lower lip's middle.
@@ -473,6 +489,7 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     let interior_lower: Vec<u32> = mouth.lower[1..mouth.lower.len() - 1].to_vec();
     jaw.extend(&interior_lower);
     jaw.extend(&mouth.cavity_lower);
+    jaw.extend(&mouth.tongue);
     jaw.sort_unstable();
 
     // Regions.
@@ -526,7 +543,9 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         regions.insert(format!("upper_lid_{side}"), up);
         regions.insert(format!("lower_lid_{side}"), down);
     }
-    let cavity: BTreeSet<u32> = mouth.cavity_upper.iter().chain(&mouth.cavity_lower).copied().collect();
+    let cavity: BTreeSet<u32> =
+        mouth.cavity_upper.iter().chain(&mouth.cavity_lower).chain(&mouth.tongue).copied().collect();
+    regions.insert("tongue".into(), mouth.tongue.clone());
     let skin: Vec<u32> = (0..surface).filter(|i| !inside_eyes.contains(i) && !cavity.contains(i)).collect();
     regions.insert("skin".into(), skin);
 
@@ -887,12 +906,49 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
     m
 }
 
+/// The texture coordinate index that marks a tongue corner until [`texture`] places it.
+const TONGUE_UV: u32 = u32::MAX - 1;
+
+/// A tongue in the cavity, behind the lower lip: a grid [`TONGUE_GRID`] 0.6 × the mouth's width across
+/// and 1.3 cm long, its tip 0.45 cm behind the cut and 0.25 cm under it, rising 0.35 cm to its back
+/// (so that an open mouth shows its top), its borders curving down and back; two-sided.
+fn add_tongue(w: &mut Work, mouth: &mut Mouth, line_y: &impl Fn(f64) -> f64) {
+    let line: Vec<DVec3> = mouth.path.iter().map(|&p| w.pos[p as usize]).collect();
+    let xz: Vec<DVec3> = line.iter().map(|p| DVec3::new(p.x, p.z, 0.0)).collect();
+    let (a, b) = (line[0].x, line[line.len() - 1].x);
+    let (mid, half) = ((a + b) * 0.5, (b - a).abs() * 0.3);
+    let (cols, rows) = TONGUE_GRID;
+    let first = w.pos.len() as u32;
+    for j in 0..=rows {
+        let v = j as f64 / rows as f64;
+        for i in 0..=cols {
+            let u = 2.0 * i as f64 / cols as f64 - 1.0;
+            let x = mid + half * u;
+            let front = interpolate_y(&xz, x) - 0.45 - 0.25 * u * u;
+            let z = front - 1.3 * v;
+            let y = line_y(x) - 0.25 + 0.35 * v - 0.25 * u * u;
+            w.pos.push(DVec3::new(x, y, z));
+        }
+    }
+    mouth.tongue = (first..w.pos.len() as u32).collect();
+    let at = |i: usize, j: usize| (first + (j * (cols + 1) + i) as u32, TONGUE_UV);
+    for j in 0..rows {
+        for i in 0..cols {
+            let (p00, p10, p11, p01) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            for t in [[p00, p11, p10], [p00, p01, p11]] {
+                w.tris.push(t);
+                w.tris.push([t[0], t[2], t[1]]);
+            }
+        }
+    }
+}
+
 /// Crops the photo to what the mesh uses, resizes it to [`TEXTURE_WIDTH`], adds the cavity's dark
 /// strip below, remaps every texture coordinate, and returns the JPEG.
 fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     let img = decode(jpg);
     let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
-    let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 != u32::MAX).map(|c| c.1).collect();
+    let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 < TONGUE_UV).map(|c| c.1).collect();
     let (mut x0, mut y0, mut x1, mut y1) = (iw, ih, 0.0f64, 0.0f64);
     for &t in &used {
         let uv = w.uv[t as usize];
@@ -909,7 +965,7 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     let ow = TEXTURE_WIDTH;
     let oh = (ch * f64::from(ow) / cw).round() as u32;
     let resized = image::imageops::resize(&crop, ow, oh, image::imageops::FilterType::Lanczos3);
-    let total_h = oh + STRIP_ROWS;
+    let total_h = oh + STRIP_ROWS + TONGUE_ROWS;
     let mut out = image::RgbImage::new(ow, total_h);
     image::imageops::replace(&mut out, &resized, 0, 0);
     // The strip: dark red at its top (lips' inside) to near black at its bottom (the throat).
@@ -918,6 +974,14 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
         let rgb = [(70.0 - 58.0 * f) as u8, (28.0 - 24.0 * f) as u8, (30.0 - 25.0 * f) as u8];
         for x in 0..ow {
             out.put_pixel(x, oh + y, image::Rgb(rgb));
+        }
+    }
+    // The tongue's rows: pink, a little darker towards the bottom (the back of the tongue).
+    for y in 0..TONGUE_ROWS {
+        let f = f64::from(y) / f64::from(TONGUE_ROWS - 1);
+        let rgb = [(168.0 - 50.0 * f) as u8, (84.0 - 30.0 * f) as u8, (88.0 - 30.0 * f) as u8];
+        for x in 0..ow {
+            out.put_pixel(x, oh + STRIP_ROWS + y, image::Rgb(rgb));
         }
     }
     let th = f64::from(total_h);
@@ -952,6 +1016,23 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             let idx = *cav_uv.entry(key).or_insert(next);
             if idx == next {
                 w.uv.push(DVec2::new(u, v));
+            }
+            c.1 = idx;
+        }
+    }
+    // Tongue coordinates: across the strip by column, down its middle rows by row.
+    let (cols, rows) = TONGUE_GRID;
+    let mut tongue_uv: BTreeMap<u32, u32> = BTreeMap::new();
+    for t in &mut w.tris {
+        for c in t.iter_mut().filter(|c| c.1 == TONGUE_UV) {
+            let k = mouth.tongue.iter().position(|&q| q == c.0).expect("a tongue position");
+            let (i, j) = (k % (cols + 1), k / (cols + 1));
+            let u = 0.1 + 0.8 * i as f64 / cols as f64;
+            let row = f64::from(oh + STRIP_ROWS) + 4.0 + f64::from(TONGUE_ROWS - 8) * j as f64 / rows as f64;
+            let next = w.uv.len() as u32;
+            let idx = *tongue_uv.entry(c.0).or_insert(next);
+            if idx == next {
+                w.uv.push(DVec2::new(u, 1.0 - row / th));
             }
             c.1 = idx;
         }

@@ -37,10 +37,11 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
         b.scan_triangles
     );
     s += &format!(
-        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, and a {}-row dark strip below it for the mouth cavity |\n",
+        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, then a {}-row dark strip for the mouth cavity and a {}-row pink one for the tongue below it |\n",
         b.texture_size.0,
         b.texture_size.1,
-        crate::STRIP_ROWS
+        crate::STRIP_ROWS,
+        crate::TONGUE_ROWS
     );
     s += "| `face.json` | the manifest: feature points, regions, rig, `animates` |\n";
     s += "| `LICENSE.txt` | menpo3d's BSD-3-Clause licence, which covers the scan |\n\n";
@@ -77,6 +78,14 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
          triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper and back \
          rows stay with the head, the lower row turns with the jaw.\n\n",
         b.mouth.path.len()
+    );
+    s += &format!(
+        "**Tongue.** A grid of {} × {} positions (`rig.tongue`, region `tongue` for FAP43–46, all in the jaw), \
+         0.6 × the mouth's width across and 1.3 cm long; its tip lies 0.45 cm behind the cut and 0.25 cm under \
+         it, and it rises 0.35 cm to its back so that an open mouth shows its top; its borders curve down and \
+         back; two-sided, coloured by the pink strip. With the lips closed it is hidden behind them.\n\n",
+        crate::TONGUE_GRID.0 + 1,
+        crate::TONGUE_GRID.1 + 1
     );
     s += "**Eyes.** The scan's eyes are part of its surface (no eyeballs). For each eye, the lids are the polylines \
           through its six landmarks (corner, two upper, corner, two lower). The upper lid region holds the \
@@ -123,8 +132,8 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
     let _ = (REGION_FAPS, SKIN_FAPS);
     let na: Vec<String> = NOT_ANIMATED.iter().map(|f| f.to_string()).collect();
     s += &format!(
-        "**Animates.** Every low-level FAP but {}: eyeballs and pupils (no eyeballs in the scan), the tongue (no \
-         tongue), the ears (under the hair).\n\n",
+        "**Animates.** Every low-level FAP but {}: eyeballs and pupils (no eyeballs in the scan) and the ears \
+         (under the hair).\n\n",
         na.join(", ")
     );
     s += "## Feature points\n\n| point | rule | x | y | z |\n|---|---|---|---|---|\n";
@@ -159,6 +168,10 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
         ("5.2", "the same from 48 and jaw 4"),
         ("5.3", "front-most within 4 mm of x of 46, y 45 % of the way from the lower lid (46/47) to 33"),
         ("5.4", "the same from 40 and 40/41"),
+        ("6.1", "the tongue grid's middle column, front row (tip)"),
+        ("6.2", "the middle column, last row but one (body)"),
+        ("6.3", "the left column (+x), middle row (left border)"),
+        ("6.4", "the right column, middle row"),
         ("7.1", "a position of its own (see Head)"),
         ("8.1", "nearest 51 (upper lip, middle)"),
         ("8.2", "nearest 57 (lower lip, middle)"),

@@ -101,6 +101,11 @@ fn the_committed_face_loads_builds_a_basis_and_animates() {
     basis.deform(&rest, &frame(&[(5, 200)]), &mut out);
     assert_eq!(point(&face, &out, 2, 2), point(&face, &rest, 2, 2));
     assert!(point(&face, &out, 2, 3).y > point(&face, &rest, 2, 3).y);
+    // The tongue's tip rises without moving the lips.
+    basis.deform(&rest, &frame(&[(44, 300)]), &mut out);
+    assert!(point(&face, &out, 6, 1).y > point(&face, &rest, 6, 1).y);
+    assert_eq!(point(&face, &out, 2, 3), point(&face, &rest, 2, 3));
+    assert_eq!(point(&face, &out, 8, 2), point(&face, &rest, 8, 2));
     // Closing the upper lids brings 3.1 / 3.2 down to their lower lids, which stay.
     basis.deform(&rest, &frame(&[(19, 1200), (20, 1200)]), &mut out);
     for (up, low) in [(1, 3), (2, 4)] {
