@@ -25,7 +25,9 @@ pub const NAME: &str = "james";
 pub const TEXTURE_WIDTH: u32 = 1024;
 /// Rows added under the photo for the mouth cavity's dark strip.
 pub const STRIP_ROWS: u32 = 32;
-/// Rows added under the cavity strip for the tongue's colour.
+/// Rows added under the cavity strip for the upper teeth.
+pub const TEETH_ROWS: u32 = 16;
+/// Rows added under the teeth strip for the tongue's colour.
 pub const TONGUE_ROWS: u32 = 16;
 /// The tongue grid: columns across and rows from tip to back.
 pub const TONGUE_GRID: (usize, usize) = (8, 4);
@@ -204,6 +206,11 @@ pub struct Mouth {
     pub cavity_upper: Vec<u32>,
     /// The cavity's lower rows (turn with the jaw).
     pub cavity_lower: Vec<u32>,
+    /// The upper teeth's row (one per interior position of the cut; they stay with the head).
+    pub teeth: Vec<u32>,
+    /// The cavity's rows of interior positions, front to back: upper-lip copies, teeth, upper, back,
+    /// lower, lower-lip copies.
+    pub rows: Vec<Vec<u32>>,
     /// The tongue's grid positions, row by row from the tip, [`TONGUE_GRID`].0 + 1 to a row.
     pub tongue: Vec<u32>,
 }
@@ -543,8 +550,14 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         regions.insert(format!("upper_lid_{side}"), up);
         regions.insert(format!("lower_lid_{side}"), down);
     }
-    let cavity: BTreeSet<u32> =
-        mouth.cavity_upper.iter().chain(&mouth.cavity_lower).chain(&mouth.tongue).copied().collect();
+    let cavity: BTreeSet<u32> = mouth
+        .cavity_upper
+        .iter()
+        .chain(&mouth.cavity_lower)
+        .chain(&mouth.tongue)
+        .chain(&mouth.teeth)
+        .copied()
+        .collect();
     regions.insert("tongue".into(), mouth.tongue.clone());
     let skin: Vec<u32> = (0..surface).filter(|i| !inside_eyes.contains(i) && !cavity.contains(i)).collect();
     regions.insert("skin".into(), skin);
@@ -862,48 +875,73 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
             }
         }
     }
-    // The cavity: behind each interior position of the cut, an upper and a lower row and a back row
-    // between them, deepest in the middle; fans close it at the corners. Texture coordinates are set
-    // by `texture` (the dark strip).
+    // The cavity: behind each interior position of the cut, a row of upper teeth hanging just behind
+    // the upper lip, an upper, a back and a lower row, deepest in the middle; fans close it at the
+    // corners. Texture coordinates are set by `texture` (the dark and the teeth strips) from the
+    // code each corner carries.
     let mut m = Mouth { path: path.to_vec(), lower: lower.clone(), ..Mouth::default() };
-    let mut up_row = Vec::new();
-    let mut back_row = Vec::new();
-    let mut low_row = Vec::new();
+    let (mut teeth, mut up_row, mut back_row, mut low_row) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let push = |w: &mut Work, p: DVec3, row: &mut Vec<u32>| {
+        w.pos.push(p);
+        row.push((w.pos.len() - 1) as u32);
+    };
     for (k, &p) in path.iter().enumerate().take(n - 1).skip(1) {
         let t = k as f64 / (n - 1) as f64;
         let s = 4.0 * t * (1.0 - t);
         let base = w.pos[p as usize];
         let depth = 0.5 + 1.3 * s;
-        w.pos.push(base + DVec3::new(0.0, 0.7 * s, -depth * 0.6));
-        up_row.push((w.pos.len() - 1) as u32);
-        w.pos.push(base + DVec3::new(0.0, 0.0, -depth));
-        back_row.push((w.pos.len() - 1) as u32);
-        w.pos.push(base + DVec3::new(0.0, -0.7 * s, -depth * 0.6));
-        low_row.push((w.pos.len() - 1) as u32);
+        push(w, base + DVec3::new(0.0, -0.3 * s, -0.3), &mut teeth);
+        push(w, base + DVec3::new(0.0, 0.7 * s, -depth * 0.6), &mut up_row);
+        push(w, base + DVec3::new(0.0, 0.0, -depth), &mut back_row);
+        push(w, base + DVec3::new(0.0, -0.7 * s, -depth * 0.6), &mut low_row);
     }
+    m.teeth = teeth.clone();
     m.cavity_upper = up_row.clone();
     m.cavity_upper.extend(&back_row);
     m.cavity_lower = low_row.clone();
-    // Texture coordinate indices: one per cavity position, placed by `texture`; here the position
-    // index stands in and `texture` rewrites the corners marked with u32::MAX.
-    let mark = |p: u32| (p, u32::MAX);
-    let rows: [&[u32]; 5] = [&path[1..n - 1], &up_row, &back_row, &low_row, &lower[1..n - 1]];
+    let rows: [&[u32]; 6] = [&path[1..n - 1], &teeth, &up_row, &back_row, &low_row, &lower[1..n - 1]];
+    // Each strip's two rows' codes (see `CavityCode`).
+    use CavityCode::*;
+    let codes = [(Gum, Edge), (Roof, Mid), (Mid, Back), (Back, Mid), (Mid, Lip)];
     let (cr, cl) = (path[0], path[n - 1]);
-    for r in 0..4 {
+    for (r, &(ca, cb)) in codes.iter().enumerate() {
         let (a, b) = (rows[r], rows[r + 1]);
+        let (ma, mb) = (|p: u32| (p, CAVITY_MARK + ca as u32), |p: u32| (p, CAVITY_MARK + cb as u32));
         for k in 0..a.len() - 1 {
-            w.tris.push([mark(a[k]), mark(a[k + 1]), mark(b[k + 1])]);
-            w.tris.push([mark(a[k]), mark(b[k + 1]), mark(b[k])]);
+            w.tris.push([ma(a[k]), ma(a[k + 1]), mb(b[k + 1])]);
+            w.tris.push([ma(a[k]), mb(b[k + 1]), mb(b[k])]);
         }
         let last = a.len() - 1;
-        w.tris.push([mark(cr), mark(a[0]), mark(b[0])]);
-        w.tris.push([mark(a[last]), mark(cl), mark(b[last])]);
+        w.tris.push([ma(cr), ma(a[0]), mb(b[0])]);
+        w.tris.push([ma(a[last]), ma(cl), mb(b[last])]);
     }
+    m.rows = rows.iter().map(|r| r.to_vec()).collect();
     // Two-sided: every cavity triangle also with the opposite winding, so the renderer's back-face
     // culling never opens a hole when the lips and the jaw fold the strips over.
-    let back: Vec<[Corner; 3]> = w.tris.iter().filter(|t| t[0].1 == u32::MAX).map(|t| [t[0], t[2], t[1]]).collect();
+    let back: Vec<[Corner; 3]> = w.tris.iter().filter(|t| t[0].1 >= CAVITY_MARK).map(|t| [t[0], t[2], t[1]]).collect();
     w.tris.extend(back);
     m
+}
+
+/// Texture coordinate indices from here up mark cavity corners until [`texture`] places them:
+/// `CAVITY_MARK + CavityCode`.
+const CAVITY_MARK: u32 = u32::MAX - 16;
+
+/// Where in the strips a cavity corner takes its colour.
+#[derive(Clone, Copy, Debug)]
+enum CavityCode {
+    /// The lip's edge, inside: dark red.
+    Lip = 0,
+    /// The roof just behind the teeth.
+    Roof = 1,
+    /// The upper and lower rows.
+    Mid = 2,
+    /// The back row: darkest.
+    Back = 3,
+    /// The teeth's top, behind the upper lip.
+    Gum = 4,
+    /// The teeth's biting edge.
+    Edge = 5,
 }
 
 /// The texture coordinate index that marks a tongue corner until [`texture`] places it.
@@ -948,7 +986,7 @@ fn add_tongue(w: &mut Work, mouth: &mut Mouth, line_y: &impl Fn(f64) -> f64) {
 fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     let img = decode(jpg);
     let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
-    let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 < TONGUE_UV).map(|c| c.1).collect();
+    let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 < CAVITY_MARK).map(|c| c.1).collect();
     let (mut x0, mut y0, mut x1, mut y1) = (iw, ih, 0.0f64, 0.0f64);
     for &t in &used {
         let uv = w.uv[t as usize];
@@ -965,7 +1003,7 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     let ow = TEXTURE_WIDTH;
     let oh = (ch * f64::from(ow) / cw).round() as u32;
     let resized = image::imageops::resize(&crop, ow, oh, image::imageops::FilterType::Lanczos3);
-    let total_h = oh + STRIP_ROWS + TONGUE_ROWS;
+    let total_h = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS;
     let mut out = image::RgbImage::new(ow, total_h);
     image::imageops::replace(&mut out, &resized, 0, 0);
     // The strip: dark red at its top (lips' inside) to near black at its bottom (the throat).
@@ -976,12 +1014,25 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             out.put_pixel(x, oh + y, image::Rgb(rgb));
         }
     }
+    // The teeth's rows: off-white, shaded towards the top (behind the lip), with dark gaps between
+    // teeth every 0.14 of the strip's width either side of its middle (about 0.75 cm on this mouth).
+    for y in 0..TEETH_ROWS {
+        let f = f64::from(y) / f64::from(TEETH_ROWS - 1);
+        for x in 0..ow {
+            let u = (f64::from(x) + 0.5) / f64::from(ow);
+            let phase = ((u - 0.5) / 0.14).abs().fract();
+            let gap = phase.min(1.0 - phase) < 0.06;
+            let shade = if gap { 0.45 } else { 0.75 + 0.25 * f };
+            let rgb = [(222.0 * shade) as u8, (212.0 * shade) as u8, (190.0 * shade) as u8];
+            out.put_pixel(x, oh + STRIP_ROWS + y, image::Rgb(rgb));
+        }
+    }
     // The tongue's rows: pink, a little darker towards the bottom (the back of the tongue).
     for y in 0..TONGUE_ROWS {
         let f = f64::from(y) / f64::from(TONGUE_ROWS - 1);
         let rgb = [(168.0 - 50.0 * f) as u8, (84.0 - 30.0 * f) as u8, (88.0 - 30.0 * f) as u8];
         for x in 0..ow {
-            out.put_pixel(x, oh + STRIP_ROWS + y, image::Rgb(rgb));
+            out.put_pixel(x, oh + STRIP_ROWS + TEETH_ROWS + y, image::Rgb(rgb));
         }
     }
     let th = f64::from(total_h);
@@ -990,32 +1041,35 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
         let (nx, ny) = ((x - cx) / cw * f64::from(ow), (y - cy) / ch * f64::from(oh));
         *uv = DVec2::new(nx / f64::from(ow), 1.0 - ny / th);
     }
-    // Cavity coordinates: along the strip by position along the cut, down it by depth.
+    // Cavity coordinates: along the strips by column (position along the cut), down them by code.
     let n = mouth.path.len();
-    let row_of = |p: u32| -> Option<(usize, f64)> {
-        let k = mouth.cavity_upper.iter().position(|&q| q == p);
-        let per = n - 2;
-        if let Some(k) = k {
-            return Some(if k < per { (k + 1, 0.45) } else { (k - per + 1, 0.8) });
+    let mut column: BTreeMap<u32, usize> = BTreeMap::new();
+    for row in &mouth.rows {
+        for (k, &p) in row.iter().enumerate() {
+            column.insert(p, k + 1);
         }
-        let k = mouth.cavity_lower.iter().position(|&q| q == p)?;
-        Some((k + 1, 0.45))
-    };
-    let mut cav_uv: BTreeMap<u32, u32> = BTreeMap::new();
+    }
+    column.insert(mouth.path[0], 0);
+    column.insert(mouth.path[n - 1], n - 1);
+    let dark = |depth: f64| f64::from(oh) + 4.0 + depth * f64::from(STRIP_ROWS - 8);
+    let teeth_top = f64::from(oh + STRIP_ROWS);
+    let mut cav_uv: BTreeMap<(u32, u32), u32> = BTreeMap::new();
     for t in &mut w.tris {
-        for c in t.iter_mut().filter(|c| c.1 == u32::MAX) {
-            let p = c.0;
-            let (k, depth) = row_of(p).unwrap_or_else(|| {
-                let k = mouth.path.iter().position(|&q| q == p).or_else(|| mouth.lower.iter().position(|&q| q == p));
-                (k.expect("a cavity corner on the cut"), 0.25)
-            });
+        for c in t.iter_mut().filter(|c| c.1 >= CAVITY_MARK && c.1 < TONGUE_UV) {
+            let k = column[&c.0];
+            let row = match c.1 - CAVITY_MARK {
+                0 => dark(0.25),
+                1 => dark(0.3),
+                2 => dark(0.45),
+                3 => dark(0.8),
+                4 => teeth_top + 3.0,
+                _ => teeth_top + f64::from(TEETH_ROWS) - 4.0,
+            };
             let u = (0.05 + 0.9 * k as f64 / (n - 1) as f64).clamp(0.0, 1.0);
-            let v = 1.0 - (f64::from(oh) + 4.0 + depth * f64::from(STRIP_ROWS - 8)) / th;
-            let key = p;
             let next = w.uv.len() as u32;
-            let idx = *cav_uv.entry(key).or_insert(next);
+            let idx = *cav_uv.entry((c.0, c.1)).or_insert(next);
             if idx == next {
-                w.uv.push(DVec2::new(u, v));
+                w.uv.push(DVec2::new(u, 1.0 - row / th));
             }
             c.1 = idx;
         }
@@ -1028,7 +1082,8 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             let k = mouth.tongue.iter().position(|&q| q == c.0).expect("a tongue position");
             let (i, j) = (k % (cols + 1), k / (cols + 1));
             let u = 0.1 + 0.8 * i as f64 / cols as f64;
-            let row = f64::from(oh + STRIP_ROWS) + 4.0 + f64::from(TONGUE_ROWS - 8) * j as f64 / rows as f64;
+            let row =
+                f64::from(oh + STRIP_ROWS + TEETH_ROWS) + 4.0 + f64::from(TONGUE_ROWS - 8) * j as f64 / rows as f64;
             let next = w.uv.len() as u32;
             let idx = *tongue_uv.entry(c.0).or_insert(next);
             if idx == next {

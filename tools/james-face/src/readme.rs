@@ -37,10 +37,11 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
         b.scan_triangles
     );
     s += &format!(
-        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, then a {}-row dark strip for the mouth cavity and a {}-row pink one for the tongue below it |\n",
+        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, then a {}-row dark strip for the mouth cavity, a {}-row one for the upper teeth and a {}-row pink one for the tongue below it |\n",
         b.texture_size.0,
         b.texture_size.1,
         crate::STRIP_ROWS,
+        crate::TEETH_ROWS,
         crate::TONGUE_ROWS
     );
     s += "| `face.json` | the manifest: feature points, regions, rig, `animates` |\n";
@@ -73,10 +74,12 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
          paths) from the outer lip corner 48 through the positions nearest the midpoints of the inner-lip pairs \
          61/67, 62/66, 63/65 to the corner 54: {} positions. Every one but the two corners is duplicated; triangles \
          whose centroid lies below the cut's polyline take the lower copy. Behind the cut lies a cavity: for every \
-         interior cut position an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
+         interior cut position a row of upper teeth hanging 0.3 cm behind the upper lip and up to 0.3 cm below \
+         the cut (hidden by the lower lip while the mouth is closed; off-white with dark gaps about 0.75 cm \
+         apart, from the teeth strip), then an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
          and below, closed at the corners by fans, textured by the dark strip under the photo, and two-sided (every \
-         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper and back \
-         rows stay with the head, the lower row turns with the jaw.\n\n",
+         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The teeth, upper and \
+         back rows stay with the head, the lower row turns with the jaw.\n\n",
         b.mouth.path.len()
     );
     s += &format!(
