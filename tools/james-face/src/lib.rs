@@ -206,10 +206,14 @@ pub struct Mouth {
     pub cavity_upper: Vec<u32>,
     /// The cavity's lower rows (turn with the jaw).
     pub cavity_lower: Vec<u32>,
-    /// The upper teeth's row (one per interior position of the cut; they stay with the head).
+    /// The upper teeth's edge and gum rows (one per interior position of the cut; they stay with the
+    /// head).
     pub teeth: Vec<u32>,
-    /// The cavity's rows of interior positions, front to back: upper-lip copies, teeth, upper, back,
-    /// lower, lower-lip copies.
+    /// The lower teeth's edge and gum rows, the edge just behind the upper teeth's (they turn with the
+    /// jaw).
+    pub teeth_lower: Vec<u32>,
+    /// The cavity's rows of interior positions: upper-lip copies, upper gum, upper teeth's edge,
+    /// upper, back, lower, lower teeth's edge, lower gum, lower-lip copies.
     pub rows: Vec<Vec<u32>>,
     /// The tongue's grid positions, row by row from the tip, [`TONGUE_GRID`].0 + 1 to a row.
     pub tongue: Vec<u32>,
@@ -497,6 +501,7 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     jaw.extend(&interior_lower);
     jaw.extend(&mouth.cavity_lower);
     jaw.extend(&mouth.tongue);
+    jaw.extend(&mouth.teeth_lower);
     jaw.sort_unstable();
 
     // Regions.
@@ -556,6 +561,7 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         .chain(&mouth.cavity_lower)
         .chain(&mouth.tongue)
         .chain(&mouth.teeth)
+        .chain(&mouth.teeth_lower)
         .copied()
         .collect();
     regions.insert("tongue".into(), mouth.tongue.clone());
@@ -881,6 +887,7 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
     // code each corner carries.
     let mut m = Mouth { path: path.to_vec(), lower: lower.clone(), ..Mouth::default() };
     let (mut teeth, mut up_row, mut back_row, mut low_row) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut low_teeth, mut teeth_gum, mut low_gum) = (Vec::new(), Vec::new(), Vec::new());
     let push = |w: &mut Work, p: DVec3, row: &mut Vec<u32>| {
         w.pos.push(p);
         row.push((w.pos.len() - 1) as u32);
@@ -890,19 +897,27 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
         let s = 4.0 * t * (1.0 - t);
         let base = w.pos[p as usize];
         let depth = 0.5 + 1.3 * s;
+        push(w, base + DVec3::new(0.0, 0.1 * s, -0.3), &mut teeth_gum);
         push(w, base + DVec3::new(0.0, -0.3 * s, -0.3), &mut teeth);
         push(w, base + DVec3::new(0.0, 0.7 * s, -depth * 0.6), &mut up_row);
         push(w, base + DVec3::new(0.0, 0.0, -depth), &mut back_row);
         push(w, base + DVec3::new(0.0, -0.7 * s, -depth * 0.6), &mut low_row);
+        push(w, base + DVec3::new(0.0, -0.05 * s, -0.4), &mut low_teeth);
+        push(w, base + DVec3::new(0.0, -0.4 * s, -0.35), &mut low_gum);
     }
+    m.teeth.extend(&teeth_gum);
+    m.teeth_lower = low_teeth.clone();
+    m.teeth_lower.extend(&low_gum);
     m.teeth = teeth.clone();
     m.cavity_upper = up_row.clone();
     m.cavity_upper.extend(&back_row);
     m.cavity_lower = low_row.clone();
-    let rows: [&[u32]; 6] = [&path[1..n - 1], &teeth, &up_row, &back_row, &low_row, &lower[1..n - 1]];
+    let rows: [&[u32]; 9] =
+        [&path[1..n - 1], &teeth_gum, &teeth, &up_row, &back_row, &low_row, &low_teeth, &low_gum, &lower[1..n - 1]];
     // Each strip's two rows' codes (see `CavityCode`).
     use CavityCode::*;
-    let codes = [(Gum, Edge), (Roof, Mid), (Mid, Back), (Back, Mid), (Mid, Lip)];
+    let codes =
+        [(Roof, Roof), (Gum, Edge), (Roof, Mid), (Mid, Back), (Back, Mid), (Mid, Roof), (Edge, Gum), (Roof, Roof)];
     let (cr, cl) = (path[0], path[n - 1]);
     for (r, &(ca, cb)) in codes.iter().enumerate() {
         let (a, b) = (rows[r], rows[r + 1]);
@@ -930,8 +945,6 @@ const CAVITY_MARK: u32 = u32::MAX - 16;
 /// Where in the strips a cavity corner takes its colour.
 #[derive(Clone, Copy, Debug)]
 enum CavityCode {
-    /// The lip's edge, inside: dark red.
-    Lip = 0,
     /// The roof just behind the teeth.
     Roof = 1,
     /// The upper and lower rows.
@@ -1014,7 +1027,7 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             out.put_pixel(x, oh + y, image::Rgb(rgb));
         }
     }
-    // The teeth's rows: off-white, shaded towards the top (behind the lip), with dark gaps between
+    // The teeth's rows: off-white in the mouth's shade, darker towards the top (behind the lip), with gaps between
     // teeth every 0.14 of the strip's width either side of its middle (about 0.75 cm on this mouth).
     for y in 0..TEETH_ROWS {
         let f = f64::from(y) / f64::from(TEETH_ROWS - 1);
@@ -1022,7 +1035,7 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             let u = (f64::from(x) + 0.5) / f64::from(ow);
             let phase = ((u - 0.5) / 0.14).abs().fract();
             let gap = phase.min(1.0 - phase) < 0.06;
-            let shade = if gap { 0.45 } else { 0.75 + 0.25 * f };
+            let shade = if gap { 0.4 } else { 0.6 + 0.22 * f };
             let rgb = [(222.0 * shade) as u8, (212.0 * shade) as u8, (190.0 * shade) as u8];
             out.put_pixel(x, oh + STRIP_ROWS + y, image::Rgb(rgb));
         }
@@ -1058,7 +1071,6 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
         for c in t.iter_mut().filter(|c| c.1 >= CAVITY_MARK && c.1 < TONGUE_UV) {
             let k = column[&c.0];
             let row = match c.1 - CAVITY_MARK {
-                0 => dark(0.25),
                 1 => dark(0.3),
                 2 => dark(0.45),
                 3 => dark(0.8),

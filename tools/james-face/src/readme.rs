@@ -74,12 +74,15 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
          paths) from the outer lip corner 48 through the positions nearest the midpoints of the inner-lip pairs \
          61/67, 62/66, 63/65 to the corner 54: {} positions. Every one but the two corners is duplicated; triangles \
          whose centroid lies below the cut's polyline take the lower copy. Behind the cut lies a cavity: for every \
-         interior cut position a row of upper teeth hanging 0.3 cm behind the upper lip and up to 0.3 cm below \
-         the cut (hidden by the lower lip while the mouth is closed; off-white with dark gaps about 0.75 cm \
-         apart, from the teeth strip), then an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
+         interior cut position: upper teeth 0.3 cm behind the upper lip, from 0.1 cm above the cut to 0.3 cm \
+         below it (hidden by the lower lip while the mouth is closed), joined to the lip's edge by a dark strip; \
+         lower teeth 0.4 cm behind the cut, from just under it to 0.4 cm down, behind the upper teeth's edge \
+         and joined to the lower lip's edge the same way (teeth off-white with gaps about 0.75 cm apart, from \
+         the teeth strip; the dark strips keep the teeth their height when lip FAPs pull the lips away); then \
+         an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
          and below, closed at the corners by fans, textured by the dark strip under the photo, and two-sided (every \
-         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The teeth, upper and \
-         back rows stay with the head, the lower row turns with the jaw.\n\n",
+         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper teeth, upper \
+         and back rows stay with the head; the lower teeth and the lower row turn with the jaw.\n\n",
         b.mouth.path.len()
     );
     s += &format!(
