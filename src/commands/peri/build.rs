@@ -185,7 +185,7 @@ pub fn run(args: BuildArgs) -> Result<ExitCode, String> {
         Some(i) => manifest.peris[i] = entry,
         None => manifest.peris.push(entry),
     }
-    let json = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n";
+    let json = manifest.to_json();
     std::fs::write(&manifest_path, json).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     // The folder must still load.
     Face::load_dir(&args.model).map_err(|e| format!("the updated face does not load: {e}"))?;

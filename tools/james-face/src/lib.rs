@@ -267,7 +267,7 @@ pub fn generate(inputs: &Inputs) -> Generated {
         name: NAME.to_string(),
         description: "The \"james\" head scan of the menpo3d 0.8.6 package (BSD-3-Clause), converted by \
                       tools/james-face: a real, textured, neutral adult head with a cut mouth over a dark \
-                      cavity, upper lids that close over the middle of the scanned eyes, and MPEG-4 feature \
+                      cavity, lids that close over the scanned eyes, and MPEG-4 feature \
                       points from its 68 landmarks."
             .to_string(),
         mesh: "mesh.obj".to_string(),
@@ -283,7 +283,7 @@ pub fn generate(inputs: &Inputs) -> Generated {
         },
         peris: Vec::new(),
     };
-    let json = json_text(&serde_json::to_value(&manifest).expect("a manifest serialises")) + "\n";
+    let json = manifest.to_json();
     let readme = readme::text(&built, &manifest, &parsed);
     let mut files = vec![
         ("LICENSE.txt".to_string(), inputs.licence.clone().into_bytes()),
@@ -1140,45 +1140,4 @@ pub fn obj_text(w: &Work) -> String {
         s += &format!("f {}/{} {}/{} {}/{}\n", t[0].0 + 1, t[0].1 + 1, t[1].0 + 1, t[1].1 + 1, t[2].0 + 1, t[2].1 + 1);
     }
     s
-}
-
-/// Pretty JSON with arrays of numbers on one line.
-fn json_text(v: &serde_json::Value) -> String {
-    fn go(v: &serde_json::Value, indent: usize, out: &mut String) {
-        let pad = "  ".repeat(indent + 1);
-        match v {
-            serde_json::Value::Object(m) if !m.is_empty() => {
-                out.push_str("{\n");
-                for (i, (k, x)) in m.iter().enumerate() {
-                    out.push_str(&pad);
-                    out.push_str(&serde_json::to_string(k).expect("a key"));
-                    out.push_str(": ");
-                    go(x, indent + 1, out);
-                    out.push_str(if i + 1 < m.len() { ",\n" } else { "\n" });
-                }
-                out.push_str(&"  ".repeat(indent));
-                out.push('}');
-            }
-            serde_json::Value::Array(a) if !a.is_empty() && !a.iter().all(serde_json::Value::is_number) => {
-                out.push_str("[\n");
-                for (i, x) in a.iter().enumerate() {
-                    out.push_str(&pad);
-                    go(x, indent + 1, out);
-                    out.push_str(if i + 1 < a.len() { ",\n" } else { "\n" });
-                }
-                out.push_str(&"  ".repeat(indent));
-                out.push(']');
-            }
-            serde_json::Value::Array(a) => {
-                let items: Vec<String> = a.iter().map(|x| x.to_string()).collect();
-                out.push('[');
-                out.push_str(&items.join(", "));
-                out.push(']');
-            }
-            x => out.push_str(&x.to_string()),
-        }
-    }
-    let mut out = String::new();
-    go(v, 0, &mut out);
-    out
 }

@@ -96,17 +96,15 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
     s += "**Eyes.** The scan's eyes are part of its surface (no eyeballs). For each eye, the lids are the polylines \
           through its six landmarks (corner, two upper, corner, two lower). The upper lid region holds the \
           positions between the corners, in front of the eye, from just above the lower lid line up to 6 mm above \
-          the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and every region position by the \
-          engine's raised cosine of radius IRISD0, which squeezes the opening onto the lower lid in the middle of \
-          the eye. The lower lid region is the band 4 mm under the lower lid line.\n\n";
+          the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and the region's positions with \
+          them, by the engine's lid falloff between the eye's corners. The lower lid region is the band 4 mm under the lower lid line.\n\n";
     s += &format!(
-        "**What the lids cannot do.** The engine's eyelid radius is one IRISD0 ({} cm here: the scan's lids are \
-         low, he looks down a little), and the eye is {} cm from corner to corner, so only the middle of the lid, \
-         a notch a few millimetres either side of 3.1, comes down: FAP19/20 = 1024 brings 3.1/3.2 to the lower lid \
-         but leaves the eye open towards its corners. A closed eye needs a wider horizontal falloff for FAP19–22 \
-         in the engine (`deform::radius`), not a change here.\n\n",
-        f(irisd),
-        f(p("3.7").x - p("3.11").x)
+        "**How the lids close.** The face defines both corners of each eye (3.7/3.11, 3.8/3.12), so the engine \
+         moves each lid by `√(1 − t²)` between them (`deform` module doc): on the {} cm wide eye, FAP19/20 = 1024 \
+         (one IRISD0, {} cm here: the scan's lids are low, he looks down a little) brings the whole upper lid \
+         down onto the lower one, not only its middle.\n\n",
+        f(p("3.7").x - p("3.11").x),
+        f(irisd)
     );
     s += &format!(
         "**Jaw.** The hinge is on the midline, at the height of jaw landmarks 1 and 15 (below the ears) and 1 cm \

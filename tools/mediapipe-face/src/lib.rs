@@ -464,8 +464,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         rig,
         peris: peris.iter().map(|b| b.entry.clone()).collect(),
     };
-    let json = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n";
-    let json = compact_arrays(&json);
+    let json = manifest.to_json();
     let obj = obj_text(&pos, &uv, &out_tris);
     let mut files = vec![
         ("face.json".to_string(), json.into_bytes()),
@@ -648,55 +647,6 @@ fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[(u32, u32); 3]]) -> String {
         s += &format!("f {a} {b} {c}\n");
     }
     s
-}
-
-/// Puts the numbers of a pretty-printed JSON array on one line (`[1, 2, 3]`), so vertex lists do
-/// not take a line each.
-fn compact_arrays(json: &str) -> String {
-    let mut out = String::with_capacity(json.len());
-    let mut lines = json.lines().peekable();
-    while let Some(line) = lines.next() {
-        let trimmed = line.trim_end();
-        if trimmed.ends_with('[') {
-            let mut items = Vec::new();
-            let mut closing = None;
-            let mut buffered = Vec::new();
-            while let Some(next) = lines.peek() {
-                let t = next.trim();
-                if t == "]" || t == "]," {
-                    closing = Some(t.to_string());
-                    lines.next();
-                    break;
-                }
-                let item = t.trim_end_matches(',');
-                if item.parse::<f64>().is_err() {
-                    break;
-                }
-                items.push(item.to_string());
-                buffered.push(lines.next().expect("peeked").to_string());
-            }
-            match closing {
-                Some(close) => {
-                    out += trimmed;
-                    out += &items.join(", ");
-                    out += &close;
-                    out.push('\n');
-                }
-                None => {
-                    out += line;
-                    out.push('\n');
-                    for b in buffered {
-                        out += &b;
-                        out.push('\n');
-                    }
-                }
-            }
-        } else {
-            out += line;
-            out.push('\n');
-        }
-    }
-    out
 }
 
 /// Writes the folder (creating it), replacing the files of the same names.

@@ -145,8 +145,7 @@ fn build(face_dir: &Path, target: &Path, cache: &Path, landmarks: &Path) -> Resu
         println!("built {} ({})", b.entry.name, b.entry.front);
         manifest.peris.push(b.entry);
     }
-    std::fs::write(&manifest_path, serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())? + "\n")
-        .map_err(|e| format!("{}: {e}", manifest_path.display()))?;
+    std::fs::write(&manifest_path, manifest.to_json()).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     Face::load_dir(face_dir).map_err(|e| format!("the face no longer loads: {e}"))?;
     Ok(())
 }

@@ -109,7 +109,7 @@ pub fn generate() -> Generated {
         rig,
         peris: peris.iter().map(|p| p.entry.clone()).collect(),
     };
-    let json = compact_number_arrays(&serde_json::to_string_pretty(&manifest).expect("a manifest serialises")) + "\n";
+    let json = manifest.to_json();
     let close_eyelid = close_eyelid_value();
     let readme = readme::text(&readme::Facts {
         manifest: &manifest,
@@ -216,39 +216,6 @@ fn num(x: f64, decimals: usize) -> String {
     if s == "-0" { "0".to_string() } else { s }
 }
 
-/// serde_json's pretty printer puts every number of an array on its own line; position lists are
-/// long, so arrays of plain numbers go on one line.
-fn compact_number_arrays(json: &str) -> String {
-    let mut out = String::with_capacity(json.len());
-    let mut rest = json;
-    while let Some(open) = rest.find('[') {
-        out += &rest[..open];
-        let after = &rest[open + 1..];
-        let close = after.find(']');
-        let inner = close.map(|c| &after[..c]);
-        match inner {
-            Some(inner)
-                if !inner.trim().is_empty()
-                    && inner.chars().all(|c| {
-                        c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | ',') || c.is_whitespace()
-                    }) =>
-            {
-                let items: Vec<&str> = inner.split(',').map(str::trim).collect();
-                out += "[";
-                out += &items.join(", ");
-                out += "]";
-                rest = &after[inner.len() + 1..];
-            }
-            _ => {
-                out += "[";
-                rest = after;
-            }
-        }
-    }
-    out += rest;
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,16 +226,5 @@ mod tests {
         assert_eq!(num(-0.0001, 3), "0");
         assert_eq!(num(2.0, 3), "2");
         assert_eq!(num(-1.23456, 3), "-1.235");
-    }
-
-    #[test]
-    fn number_arrays_go_on_one_line() {
-        let s = "{\n  \"a\": [\n    1,\n    2\n  ],\n  \"b\": [\n    {\n      \"c\": [\n        3.5\n      ]\n    }\n  ]\n}";
-        let c = compact_number_arrays(s);
-        assert!(c.contains("\"a\": [1, 2]") && c.contains("\"c\": [3.5]"), "{c}");
-        assert_eq!(
-            serde_json::from_str::<serde_json::Value>(&c).unwrap(),
-            serde_json::from_str::<serde_json::Value>(s).unwrap()
-        );
     }
 }

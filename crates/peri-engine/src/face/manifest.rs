@@ -40,6 +40,44 @@ pub struct Manifest {
     pub peris: Vec<PeriEntry>,
 }
 
+impl Manifest {
+    /// The manifest as `face.json` holds it: pretty JSON in the fields' order, two-space indents,
+    /// arrays of plain numbers (position lists, pivots, rectangles) on one line, a final newline.
+    /// Every writer of face folders uses it, so a folder rewritten by one tool (`facecast peri
+    /// build`) keeps the layout another wrote.
+    pub fn to_json(&self) -> String {
+        // Serialised straight from the struct (not through `serde_json::Value`, which would widen
+        // every f32 to its f64 digits), then each array of plain numbers joined onto one line.
+        let text = serde_json::to_string_pretty(self).expect("a manifest is plain data and always serialises");
+        let mut out = String::with_capacity(text.len());
+        let mut rest = text.as_str();
+        while let Some(open) = rest.find('[') {
+            out.push_str(&rest[..open]);
+            let after = &rest[open + 1..];
+            let inner = after.find(']').map(|c| &after[..c]);
+            match inner {
+                Some(inner)
+                    if !inner.trim().is_empty()
+                        && inner.chars().all(|c| c.is_ascii_digit() || "+-.eE,".contains(c) || c.is_whitespace()) =>
+                {
+                    let items: Vec<&str> = inner.split(',').map(str::trim).collect();
+                    out.push('[');
+                    out.push_str(&items.join(", "));
+                    out.push(']');
+                    rest = &after[inner.len() + 1..];
+                }
+                _ => {
+                    out.push('[');
+                    rest = after;
+                }
+            }
+        }
+        out.push_str(rest);
+        out.push('\n');
+        out
+    }
+}
+
 /// A region: FAPs that move only these positions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -261,3 +261,14 @@ fn a_folder_on_disk_loads_and_refuses_oversized_files() {
     assert!(matches!(files.read("mesh.obj", 10), Err(FaceError::TooLarge { limit: 10, .. })));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_manifest_writer_keeps_field_order_and_puts_number_arrays_on_one_line() {
+    let f = fixture();
+    let text = f.manifest.to_json();
+    assert!(text.starts_with("{\n  \"format\": \"facecast-face/1\",\n  \"name\": \"grid\""), "{}", &text[..80]);
+    assert!(text.contains("\"rect\": [20, 10, 8, 4]"), "number arrays on one line");
+    assert!(text.ends_with("}\n"));
+    let back: Manifest = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, f.manifest);
+}
