@@ -75,13 +75,16 @@ mod marks {
     pub const GLABELLA: &[usize] = &[55, 285, 8, 9, 168];
 }
 
+/// Corner landmarks on the face's left (its left eye's outer corner, its left lip corner).
+const LEFT_CORNERS: [usize; 2] = [263, 291];
+
 /// How a region's rectangle is laid out around its landmarks.
 #[derive(Clone, Copy, Debug)]
 enum Layout {
     /// The landmarks' box, grown by this share of its size on every side.
     Around(&'static [usize], f32),
     /// Beside a corner landmark, away from the face's middle: `(corner, width, height, shift)` in
-    /// units of the distance between the two lip corners (61, 291).
+    /// units of the width of the eye on that side (corner to corner).
     Beside(usize, f32, f32, f32),
 }
 
@@ -117,7 +120,7 @@ pub const SPECS: &[Spec] = &[
     Spec {
         name: "canthus_l",
         pair: ("single_face-9", "single_face-40"),
-        layout: Layout::Beside(263, 0.4, 0.45, -0.05),
+        layout: Layout::Beside(263, 0.92, 1.03, -0.11),
         keep: &[marks::EYE_L],
         driving: &[(41, 1.0), (59, 1.0)],
         fmax: 100.0,
@@ -126,7 +129,7 @@ pub const SPECS: &[Spec] = &[
     Spec {
         name: "canthus_r",
         pair: ("single_face-9", "single_face-40"),
-        layout: Layout::Beside(33, 0.4, 0.45, -0.05),
+        layout: Layout::Beside(33, 0.92, 1.03, -0.11),
         keep: &[marks::EYE_R],
         driving: &[(42, 1.0), (60, 1.0)],
         fmax: 100.0,
@@ -135,7 +138,7 @@ pub const SPECS: &[Spec] = &[
     Spec {
         name: "dimple_l",
         pair: ("single_face-9", "single_face-40"),
-        layout: Layout::Beside(291, 0.45, 0.8, 0.15),
+        layout: Layout::Beside(291, 1.03, 1.83, 0.34),
         keep: &[marks::LIPS],
         driving: &[(59, 1.0), (53, 1.0)],
         fmax: 110.0,
@@ -144,7 +147,7 @@ pub const SPECS: &[Spec] = &[
     Spec {
         name: "dimple_r",
         pair: ("single_face-9", "single_face-40"),
-        layout: Layout::Beside(61, 0.45, 0.8, 0.15),
+        layout: Layout::Beside(61, 1.03, 1.83, 0.34),
         keep: &[marks::LIPS],
         driving: &[(60, 1.0), (54, 1.0)],
         fmax: 110.0,
@@ -198,11 +201,13 @@ fn layout(spec: &Spec, t: &Target) -> Rect {
             [b[0] - gx, b[1] - gy, b[2] + gx, b[3] + gy]
         }
         Layout::Beside(corner, w, h, shift) => {
-            let (l, r) = (t.points[291], t.points[61]);
-            let unit = ((l[0] - r[0]).powi(2) + (l[1] - r[1]).powi(2)).sqrt();
-            let mid = (l[0] + r[0]) / 2.0;
+            // Units and "outward" come from the eye on the corner's side, inner to outer corner, so
+            // that nothing is measured across the face's middle (a texture may be split there).
+            let (outer, inner) = if LEFT_CORNERS.contains(&corner) { (263, 362) } else { (33, 133) };
+            let (o, i) = (t.points[outer], t.points[inner]);
+            let unit = ((o[0] - i[0]).powi(2) + (o[1] - i[1]).powi(2)).sqrt();
+            let out = if o[0] >= i[0] { 1.0 } else { -1.0 };
             let c = t.points[corner];
-            let out = if c[0] >= mid { 1.0 } else { -1.0 };
             let cx = c[0] + out * (shift + w / 2.0) * unit;
             [cx - w * unit / 2.0, c[1] - h * unit / 2.0, cx + w * unit / 2.0, c[1] + h * unit / 2.0]
         }
