@@ -17,6 +17,7 @@ use std::path::Path;
 
 use glam::{DVec2, DVec3};
 use peri_engine::face::manifest::{FORMAT, HeadEntry, Manifest, PartEntry, RegionEntry, RigEntry};
+use peri_engine::model::obj::write_obj;
 use peri_engine::model::parse_obj;
 
 /// The folder's name under `assets/faces/`.
@@ -1110,34 +1111,19 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     bytes
 }
 
-/// Formats a number with at most `decimals` decimals, no trailing zeros, no `-0`.
-fn num(x: f64, decimals: usize) -> String {
-    let mut s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        s = s.trim_end_matches('0').trim_end_matches('.').to_string();
-    }
-    if s == "-0" { "0".to_string() } else { s }
-}
-
 /// The OBJ: positions in cm to 0.001, texture coordinates to 1e-5, triangles.
 pub fn obj_text(w: &Work) -> String {
-    let mut s = String::with_capacity(w.pos.len() * 26 + w.uv.len() * 18 + w.tris.len() * 30);
-    s += "# facecast \"james\" face: made by tools/james-face from menpo3d 0.8.6's james.obj, do not edit by hand\n";
-    s += &format!(
-        "# {} positions, {} texture coordinates, {} triangles; +x the face's left, +y up, +z forward, cm\n",
-        w.pos.len(),
-        w.uv.len(),
-        w.tris.len()
-    );
-    s += "o james\n";
-    for p in &w.pos {
-        s += &format!("v {} {} {}\n", num(p.x, 3), num(p.y, 3), num(p.z, 3));
-    }
-    for t in &w.uv {
-        s += &format!("vt {} {}\n", num(t.x.clamp(0.0, 1.0), 5), num(t.y.clamp(0.0, 1.0), 5));
-    }
-    for t in &w.tris {
-        s += &format!("f {}/{} {}/{} {}/{}\n", t[0].0 + 1, t[0].1 + 1, t[1].0 + 1, t[1].1 + 1, t[2].0 + 1, t[2].1 + 1);
-    }
-    s
+    let header = [
+        "facecast \"james\" face: made by tools/james-face from menpo3d 0.8.6's james.obj, do not edit by hand"
+            .to_string(),
+        format!(
+            "{} positions, {} texture coordinates, {} triangles; +x the face's left, +y up, +z forward, cm",
+            w.pos.len(),
+            w.uv.len(),
+            w.tris.len()
+        ),
+    ];
+    let positions: Vec<[f64; 3]> = w.pos.iter().map(|p| p.to_array()).collect();
+    let uvs: Vec<[f64; 2]> = w.uv.iter().map(|t| [t.x.clamp(0.0, 1.0), t.y.clamp(0.0, 1.0)]).collect();
+    write_obj(&header, "james", &positions, &uvs, &w.tris)
 }

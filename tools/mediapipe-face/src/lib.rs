@@ -612,41 +612,18 @@ fn resample(photo: &Texture, crop: [u32; 3], out: u32) -> Texture {
     Texture::from_pixels(out, out, pixels).expect("out × out pixels")
 }
 
-fn num(x: f64, decimals: usize) -> String {
-    let mut s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" { "0".into() } else { s }
-}
-
 /// The OBJ: one texture coordinate per position (same index), triangles; the cavity walls' lip-edge
 /// corners use a cavity vertex's texture coordinate.
 fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[(u32, u32); 3]]) -> String {
-    let mut s = String::new();
-    s += "# facecast mediapipe face: made by tools/mediapipe-face, do not edit by hand\n";
-    s += &format!(
-        "# {} positions (0..468 MediaPipe's canonical mesh), {} triangles; +x the face's left, +y up, +z forward, cm\n",
-        pos.len(),
-        tris.len()
-    );
-    s += "o mediapipe\n";
-    for q in pos {
-        s += &format!("v {} {} {}\n", num(q[0], 3), num(q[1], 3), num(q[2], 3));
-    }
-    for t in uv {
-        s += &format!("vt {} {}\n", num(t[0], 5), num(t[1], 5));
-    }
-    for t in tris {
-        let [a, b, c] = t.map(|(v, vt)| format!("{}/{}", v + 1, vt + 1));
-        s += &format!("f {a} {b} {c}\n");
-    }
-    s
+    let header = [
+        "facecast mediapipe face: made by tools/mediapipe-face, do not edit by hand".to_string(),
+        format!(
+            "{} positions (0..468 MediaPipe's canonical mesh), {} triangles; +x the face's left, +y up, +z forward, cm",
+            pos.len(),
+            tris.len()
+        ),
+    ];
+    peri_engine::model::obj::write_obj(&header, "mediapipe", pos, uv, tris)
 }
 
 /// Writes the folder (creating it), replacing the files of the same names.

@@ -30,6 +30,7 @@ use std::path::Path;
 
 use fap_codec::FeaturePoint;
 use peri_engine::face::manifest::{FORMAT, HeadEntry, Manifest, PartEntry, RegionEntry, RigEntry};
+use peri_engine::model::obj::write_obj;
 use peri_engine::model::parse_obj;
 
 /// The folder's name under `assets/faces/`.
@@ -179,52 +180,16 @@ fn region_entries(b: &mesh::Built) -> Vec<RegionEntry> {
 /// The OBJ: positions (mm precision is plenty: three decimals of a centimetre), one texture
 /// coordinate per drawn vertex, triangles.
 pub fn obj_text(m: &mesh::Mesh) -> String {
-    let mut s = String::with_capacity(m.positions.len() * 24 + m.verts.len() * 18 + m.tris.len() * 34);
-    s += "# facecast synthetic face: made by tools/synthetic-face, do not edit by hand\n";
-    s += &format!(
-        "# {} positions, {} texture coordinates, {} triangles; +x the face's left, +y up, +z forward, cm\n",
-        m.positions.len(),
-        m.verts.len(),
-        m.tris.len()
-    );
-    s += "o synthetic\n";
-    for p in &m.positions {
-        s += &format!("v {} {} {}\n", num(p[0], 3), num(p[1], 3), num(p[2], 3));
-    }
-    for (_, texel) in &m.verts {
-        let uv = design::uv_of_texel(*texel);
-        s += &format!("vt {} {}\n", num(uv[0], 5), num(uv[1], 5));
-    }
-    for t in &m.tris {
-        let c = t.map(|v| (m.verts[v as usize].0 + 1, v + 1));
-        s += &format!("f {}/{} {}/{} {}/{}\n", c[0].0, c[0].1, c[1].0, c[1].1, c[2].0, c[2].1);
-    }
-    s
-}
-
-/// `x` with at most `decimals` decimals, trailing zeros dropped, no negative zero.
-fn num(x: f64, decimals: usize) -> String {
-    let mut s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" { "0".to_string() } else { s }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_are_short_and_never_negative_zero() {
-        assert_eq!(num(1.5, 3), "1.5");
-        assert_eq!(num(-0.0001, 3), "0");
-        assert_eq!(num(2.0, 3), "2");
-        assert_eq!(num(-1.23456, 3), "-1.235");
-    }
+    let header = [
+        "facecast synthetic face: made by tools/synthetic-face, do not edit by hand".to_string(),
+        format!(
+            "{} positions, {} texture coordinates, {} triangles; +x the face's left, +y up, +z forward, cm",
+            m.positions.len(),
+            m.verts.len(),
+            m.tris.len()
+        ),
+    ];
+    let uvs: Vec<[f64; 2]> = m.verts.iter().map(|(_, texel)| design::uv_of_texel(*texel)).collect();
+    let tris: Vec<[(u32, u32); 3]> = m.tris.iter().map(|t| t.map(|v| (m.verts[v as usize].0, v))).collect();
+    write_obj(&header, "synthetic", &m.positions, &uvs, &tris)
 }

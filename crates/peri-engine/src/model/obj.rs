@@ -53,6 +53,45 @@ impl std::error::Error for ObjError {}
 /// The most vertices (after splitting corners) a face model may have.
 pub const MAX_VERTICES: usize = 4_000_000;
 
+/// OBJ text for a mesh, as the face tools write it: `#` lines from `header`, an `o` line, then
+/// `v` (model units to 1e-3), `vt` (to 1e-5) and `f p/t p/t p/t` lines, each triangle corner a
+/// (position, texture coordinate) pair of 0-based indices. Numbers are as short as they can be:
+/// no trailing zeros, never `-0`, so that the same mesh always gives the same bytes.
+pub fn write_obj(
+    header: &[String],
+    object: &str,
+    positions: &[[f64; 3]],
+    uvs: &[[f64; 2]],
+    triangles: &[[(u32, u32); 3]],
+) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(positions.len() * 26 + uvs.len() * 18 + triangles.len() * 30);
+    for line in header {
+        let _ = writeln!(s, "# {line}");
+    }
+    let _ = writeln!(s, "o {object}");
+    for p in positions {
+        let _ = writeln!(s, "v {} {} {}", obj_number(p[0], 3), obj_number(p[1], 3), obj_number(p[2], 3));
+    }
+    for t in uvs {
+        let _ = writeln!(s, "vt {} {}", obj_number(t[0], 5), obj_number(t[1], 5));
+    }
+    for t in triangles {
+        let [a, b, c] = t.map(|(p, uv)| format!("{}/{}", p + 1, uv + 1));
+        let _ = writeln!(s, "f {a} {b} {c}");
+    }
+    s
+}
+
+/// `x` with at most `decimals` decimals, trailing zeros dropped, never `-0`.
+pub fn obj_number(x: f64, decimals: usize) -> String {
+    let mut s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    if s == "-0" { "0".to_string() } else { s }
+}
+
 /// Parses OBJ text.
 pub fn parse_obj(text: &str) -> Result<Mesh, ObjError> {
     let mut v: Vec<Vec3> = Vec::new();
@@ -170,6 +209,29 @@ fn tokens(line: &str) -> impl Iterator<Item = (usize, &str)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn written_obj_numbers_are_short_and_never_negative_zero() {
+        assert_eq!(obj_number(1.5, 3), "1.5");
+        assert_eq!(obj_number(-0.0001, 3), "0");
+        assert_eq!(obj_number(2.0, 3), "2");
+        assert_eq!(obj_number(100.0, 3), "100");
+        assert_eq!(obj_number(-1.23456, 3), "-1.235");
+    }
+
+    #[test]
+    fn a_written_obj_parses_back() {
+        let text = write_obj(
+            &["a test".to_string()],
+            "quad",
+            &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, -0.0004]],
+            &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]],
+            &[[(0, 0), (1, 1), (2, 2)]],
+        );
+        assert!(text.starts_with("# a test\no quad\nv 0 0 0\n"), "{text}");
+        let mesh = parse_obj(&text).unwrap();
+        assert_eq!((mesh.positions.len(), mesh.triangles.len()), (3, 1));
+    }
 
     #[test]
     fn a_quad_with_uvs_and_normals_becomes_two_triangles() {
