@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use fap_codec::fap_info;
 use peri_engine::Face;
+use peri_engine::face::PeriSource;
 use serde::Serialize;
 
 use crate::commands::face_arg;
@@ -59,6 +60,9 @@ struct PeriReport {
     rect: RectReport,
     has_side_view: bool,
     source: &'static str,
+    /// Where the side view came from, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    side_source: Option<&'static str>,
     front: String,
     side: Option<String>,
     anchors: Vec<String>,
@@ -148,6 +152,7 @@ fn report(face: &Face, model: String) -> Result<Report, String> {
                 rect: RectReport { x: p.rect.x, y: p.rect.y, width: p.rect.width, height: p.rect.height },
                 has_side_view: p.side.is_some(),
                 source: lp.source.as_str(),
+                side_source: lp.side_source.map(PeriSource::as_str),
                 front: lp.front_file.clone(),
                 side: lp.side_file.clone(),
                 anchors: lp.anchors.iter().map(|a| a.point.to_string()).collect(),
@@ -244,7 +249,11 @@ fn print_text(r: &Report) {
             p.rect.height,
             p.rect.x,
             p.rect.y,
-            if p.has_side_view { "  +side" } else { "" },
+            match p.side_source {
+                Some(s) if s != p.source => format!("  +side ({s})"),
+                Some(_) => "  +side".to_string(),
+                None => String::new(),
+            },
             if p.placed { "  (placed by anchors)" } else { "" },
             p.fmax,
             p.ratio_range[0],

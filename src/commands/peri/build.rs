@@ -177,6 +177,7 @@ pub fn run(args: BuildArgs) -> Result<ExitCode, String> {
         rect: [r.x, r.y, r.width, r.height],
         front: front_file.clone(),
         side: side_file,
+        side_source: None,
         driving: args.driving.0.clone(),
         fmax: args.fmax,
         anchors,

@@ -17,6 +17,15 @@
 //! lid point, below the lower one) the skin follows by a raised cosine over one IRISD0. A face
 //! without the corners gets the raised cosine like every other FAP.
 //!
+//! **Eyebrows** (FAP31–36, raise inner/middle/outer) follow the brow's line instead, when the face
+//! defines all three points of that brow (4.1, 4.3, 4.5 for the left; 4.2, 4.4, 4.6 for the right):
+//! along the polyline inner–middle–outer each point's weight is a smoothstep hat, 1 at its point and 0
+//! at its neighbours, so the three weights sum to 1 everywhere along the brow and raising all three
+//! lifts the whole brow evenly (raised cosines of the distance would sum to less between the points,
+//! and on a face whose brow points lie far apart the brow would rise in a "W"); beyond the inner and
+//! outer points the end point's weight stays 1. Away from the line the weight falls off by a raised
+//! cosine of the distance to it, over the group's radius.
+//!
 //! Rotations come after the blend, from a [`Rig`]: `open_jaw` (FAP3) turns the jaw region about the
 //! jaw pivot by the angle that lowers the chin (2.1) by `value × MNS`, and the head FAPs (48 pitch,
 //! 49 yaw, 50 roll; AU = 1e-5 rad) turn the head region about the neck pivot, as `Ry(yaw) · Rx(pitch)
@@ -130,6 +139,55 @@ impl Eyelid {
     }
 }
 
+/// The brow points (inner, middle, outer) of the brow a raise FAP (31–36) moves, when the face
+/// defines all three, and which of them the FAP moves.
+fn brow_points(n: u8, model: &FaceModel) -> Option<([Vec3; 3], usize)> {
+    if !(31..=36).contains(&n) {
+        return None;
+    }
+    let first = if n % 2 == 1 { 1 } else { 2 };
+    let p = |k: u8| model.point(FeaturePoint::new(4, first + 2 * k));
+    Some(([p(0)?, p(1)?, p(2)?], usize::from((n - 31) / 2)))
+}
+
+/// The falloff of a brow raise FAP on a face whose brow points are known (see the module doc).
+#[derive(Clone, Copy, Debug)]
+struct Brow {
+    /// Inner, middle and outer point.
+    points: [Vec3; 3],
+    /// Which of them the FAP moves.
+    which: usize,
+    /// How far from the brow's line the skin follows.
+    rho: f32,
+}
+
+impl Brow {
+    fn weight(&self, p: Vec3) -> f32 {
+        // The nearest point of the polyline: its parameter s (0 inner, 1 middle, 2 outer) and distance.
+        let (mut s, mut e) = (0.0f32, f32::MAX);
+        for k in 0..2 {
+            let (a, b) = (self.points[k], self.points[k + 1]);
+            let ab = b - a;
+            let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+            let d = p.distance(a + ab * t);
+            if d < e {
+                (s, e) = (k as f32 + t, d);
+            }
+        }
+        if e >= self.rho {
+            return 0.0;
+        }
+        let off = (s - self.which as f32).abs();
+        let hat = if off >= 1.0 {
+            0.0
+        } else {
+            let x = 1.0 - off;
+            x * x * (3.0 - 2.0 * x)
+        };
+        hat * 0.5 * (1.0 + (std::f32::consts::PI * e / self.rho).cos())
+    }
+}
+
 /// Positions each FAP may move, by FAP number; a FAP without an entry may move any position within
 /// its radius.
 pub type RegionMap = BTreeMap<u8, Vec<u32>>;
@@ -229,10 +287,12 @@ impl DeformationBasis {
             let rho = radius(n, &fapu);
             let lid =
                 eyelid_corners(n, model).map(|corners| Eyelid::new(n, centre, corners, fapu.irisd as f32 * 1024.0));
+            let brow = brow_points(n, model).map(|(points, which)| Brow { points, which, rho: rho.max(1e-6) });
             let mut reach = |i: u32, p: Vec3| {
-                let w = match &lid {
-                    Some(lid) => lid.weight(p),
-                    None => {
+                let w = match (&lid, &brow) {
+                    (Some(lid), _) => lid.weight(p),
+                    (None, Some(brow)) => brow.weight(p),
+                    (None, None) => {
                         let d = p.distance(centre);
                         if d < rho { 0.5 * (1.0 + (std::f32::consts::PI * d / rho).cos()) } else { 0.0 }
                     }

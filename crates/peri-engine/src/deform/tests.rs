@@ -44,11 +44,22 @@ fn every_translational_fap_moves_its_feature_point_by_value_times_fapu_along_its
                 "FAP{n} {}: moved {moved}, want {want}",
                 info.name
             );
-            // Nothing beyond the radius moves.
+            // Nothing beyond the radius moves (for a brow raise, the radius around its brow's line).
             let rho = radius(n, &fapu);
             let centre = model.mesh.positions[i];
+            let brow = brow_points(n, &model).map(|(points, _)| points);
+            let distance = |p: Vec3| match brow {
+                Some(b) => (0..2)
+                    .map(|k| {
+                        let ab = b[k + 1] - b[k];
+                        let t = ((p - b[k]).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+                        p.distance(b[k] + ab * t)
+                    })
+                    .fold(f32::MAX, f32::min),
+                None => p.distance(centre),
+            };
             for (k, (p, q)) in model.mesh.positions.iter().zip(&out).enumerate() {
-                if p.distance(centre) >= rho {
+                if distance(*p) >= rho {
                     assert_eq!(p, q, "FAP{n} moved position {k} outside its radius");
                 }
             }
@@ -396,4 +407,29 @@ fn without_corners_the_lid_keeps_the_raised_cosine() {
     let d = q.distance(p);
     let w = 0.5 * (1.0 + (std::f32::consts::PI * d / 0.8).cos());
     assert!((out[upper[14] as usize] - q).distance(full * w) < 1e-5);
+}
+
+#[test]
+fn the_three_brow_raises_sum_to_one_along_the_brow_and_fall_off_away_from_it() {
+    // A brow whose points lie far apart (as on a scanned head): inner, middle, outer.
+    let points = [Vec3::new(1.2, 1.3, 2.1), Vec3::new(4.3, 1.8, 0.9), Vec3::new(6.4, 1.4, -1.8)];
+    let rho = 2.3;
+    let brows: Vec<Brow> = (0..3).map(|which| Brow { points, which, rho }).collect();
+    for k in 0..2 {
+        for step in 0..=20 {
+            let p = points[k].lerp(points[k + 1], step as f32 / 20.0);
+            let sum: f32 = brows.iter().map(|b| b.weight(p)).sum();
+            assert!((sum - 1.0).abs() < 1e-5, "at {p}: the weights sum to {sum}");
+        }
+    }
+    // Each is 1 at its own point and 0 at the others.
+    for (which, b) in brows.iter().enumerate() {
+        for (k, &p) in points.iter().enumerate() {
+            assert!((b.weight(p) - f32::from(u8::from(k == which))).abs() < 1e-6);
+        }
+    }
+    // Half the radius above the middle point: a raised cosine's share, and nothing at the radius.
+    let above = points[1] + Vec3::Y * (rho / 2.0);
+    assert!((brows[1].weight(above) - 0.5).abs() < 0.05, "{}", brows[1].weight(above));
+    assert_eq!(brows[1].weight(points[1] + Vec3::Y * rho * 1.01), 0.0);
 }

@@ -273,6 +273,9 @@ fn load_peri(
         }
         Ok(ratio)
     };
+    if e.side.is_none() && e.side_source.is_some() {
+        return Err(bad("side_source", "a side_source needs a side image".into()));
+    }
     let front = read_ratio(&e.front)?;
     let side = e.side.as_deref().map(read_ratio).transpose()?;
     let stored = Peri::new(&e.name, rect, front, side, driving, e.fmax)
@@ -291,5 +294,13 @@ fn load_peri(
     } else {
         (stored.placed(&anchors, target, size).map_err(|err| FaceError::peri(mfile, i, &e.name, err))?, true)
     };
-    Ok(LibraryPeri { peri, source: e.source, front_file: e.front.clone(), side_file: e.side.clone(), anchors, placed })
+    Ok(LibraryPeri {
+        peri,
+        source: e.source,
+        front_file: e.front.clone(),
+        side_file: e.side.clone(),
+        side_source: e.side.as_ref().map(|_| e.side_source.unwrap_or(e.source)),
+        anchors,
+        placed,
+    })
 }

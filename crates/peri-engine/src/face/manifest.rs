@@ -183,6 +183,10 @@ pub struct PeriEntry {
     /// The side-view ratio image.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub side: Option<String>,
+    /// Where the side view came from, when not from the same source as the front (a photographed
+    /// front with a synthesised side).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side_source: Option<PeriSource>,
     /// The FAPs whose signed mean is F.
     pub driving: Vec<DrivingEntry>,
     /// F at which the full ratio shows.

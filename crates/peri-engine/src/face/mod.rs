@@ -122,6 +122,8 @@ pub struct LibraryPeri {
     pub front_file: String,
     /// Its side-view ratio image.
     pub side_file: Option<String>,
+    /// Where the side view came from (the front's source unless the manifest says otherwise).
+    pub side_source: Option<PeriSource>,
     /// Its anchors in its build texture.
     pub anchors: Vec<Anchor>,
     /// Whether loading resampled it onto this face (its anchors did not already match).

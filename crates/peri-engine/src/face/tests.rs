@@ -71,6 +71,7 @@ fn fixture() -> Fixture {
             rect: [20, 10, 8, 4],
             front: "peris/forehead.png".into(),
             side: None,
+            side_source: None,
             driving: vec![DrivingEntry { fap: 31, sign: 1.0 }],
             fmax: 300.0,
             anchors: BTreeMap::new(),
