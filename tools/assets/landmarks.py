@@ -205,13 +205,23 @@ def landmark(cache: Path, frames_dir: Path | None) -> None:
             print(f"{name}.json: {file} frame {index}, {width}x{height}: {what}")
 
 
-def landmark_image(image_path: Path, out: Path) -> None:
-    """Landmarks one image (a face model's front-on render, for tools/photo-peris), same format."""
+def landmark_image(image_path: Path, out: Path, crop: tuple[int, int, int, int] | None = None) -> None:
+    """Landmarks one image (a face model's front-on render, or one photo of a texture atlas, for
+    tools/photo-peris), same format. With `crop` (x, y, width, height) only that part of the image is
+    searched, and the points are written in the whole image's pixels."""
     import imageio.v2 as imageio
     import mediapipe as mp
     import numpy as np
 
-    image = np.ascontiguousarray(imageio.imread(image_path)[:, :, :3])
+    image = imageio.imread(image_path)[:, :, :3]
+    full_height, full_width = image.shape[:2]
+    x0, y0 = 0, 0
+    if crop is not None:
+        x0, y0, cw, ch = crop
+        if x0 < 0 or y0 < 0 or cw <= 0 or ch <= 0 or x0 + cw > full_width or y0 + ch > full_height:
+            sys.exit(f"{image_path}: --crop {x0},{y0},{cw},{ch} is not inside the {full_width}x{full_height} image")
+        image = image[y0:y0 + ch, x0:x0 + cw]
+    image = np.ascontiguousarray(image)
     height, width = image.shape[:2]
     with mp.solutions.face_mesh.FaceMesh(
         static_image_mode=True, max_num_faces=1, refine_landmarks=False, min_detection_confidence=0.5
@@ -223,11 +233,13 @@ def landmark_image(image_path: Path, out: Path) -> None:
     doc = {
         "source": {"file": image_path.name},
         "frame": None,
-        "image_size": [width, height],
+        "image_size": [full_width, full_height],
         "detector": {"package": "mediapipe", "version": MEDIAPIPE[0],
                      "solution": "face_mesh, static_image_mode, refine_landmarks=False"},
-        "landmarks": [[round(p.x * width, 2), round(p.y * height, 2), round(p.z, 4)] for p in points],
+        "landmarks": [[round(x0 + p.x * width, 2), round(y0 + p.y * height, 2), round(p.z, 4)] for p in points],
     }
+    if crop is not None:
+        doc["crop"] = list(crop)
     text = json.dumps(doc, sort_keys=True, separators=(",", ":")).replace("],[", "],\n[")
     out.write_text(text + "\n")
     print(f"{out}: {len(points)} landmarks on {image_path}")
@@ -240,11 +252,20 @@ def main() -> None:
     parser.add_argument("--fetch-only", action="store_true", help="download and check, landmark nothing")
     parser.add_argument("--image", type=Path, help="landmark this one image instead (with --out)")
     parser.add_argument("--out", type=Path, help="where --image's landmarks go")
+    parser.add_argument("--crop", help="with --image: X,Y,WIDTH,HEIGHT, landmark only that part (one photo of an atlas)")
     args = parser.parse_args()
     if args.image is not None:
         if args.out is None:
             sys.exit("--image needs --out")
-        landmark_image(args.image, args.out)
+        crop = None
+        if args.crop is not None:
+            try:
+                crop = tuple(int(v) for v in args.crop.split(","))
+            except ValueError:
+                crop = ()
+            if len(crop) != 4:
+                sys.exit(f"--crop: expected X,Y,WIDTH,HEIGHT, found '{args.crop}'")
+        landmark_image(args.image, args.out, crop)
         return
     fetch(args.cache)
     if not args.fetch_only:

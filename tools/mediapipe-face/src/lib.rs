@@ -441,10 +441,11 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
                 .filter(|&(_, &v)| (v as usize) < N)
                 .filter_map(|(k, &v)| Some((fap_codec::FeaturePoint::parse(k)?, points[v as usize])))
                 .collect();
-            let target = photo_peris::Target { texture: texture.clone(), points, feature_points };
-            let mesh = pb::canonical_mesh(&src.mesh_pb)?;
-            let tris: Vec<[u32; 3]> = mesh.index_buffer.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-            photo_peris::build(&target, photos, &tris)?
+            // The texture is one photograph: one view, the whole texture.
+            let area = peri_engine::Rect::new(0, 0, TEXTURE_SIDE, TEXTURE_SIDE);
+            let views = vec![photo_peris::View { area, points }];
+            let target = photo_peris::Target { texture: texture.clone(), views, feature_points };
+            photo_peris::build(&target, photos, &photo_peris::triangles(&src.mesh_pb)?)?
         }
         None => Vec::new(),
     };
@@ -471,7 +472,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         ("mesh.obj".to_string(), obj.into_bytes()),
         ("texture.png".to_string(), peri_engine::face::texture_png(&texture)),
     ];
-    files.extend(peris.into_iter().map(|b| (b.entry.front, b.png)));
+    files.extend(peris.into_iter().flat_map(|b| b.files));
     files.sort_by(|a, b| a.0.cmp(&b.0));
     let generated = Generated { files, feature_points: fp, crop };
     // It must load.

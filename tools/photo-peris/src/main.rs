@@ -5,10 +5,12 @@
 //! photo-peris render FACE_DIR OUT.png SIZE          # the neutral face, front on, to landmark
 //! photo-peris uv FACE_DIR LANDMARKS.json SIZE OUT.json
 //!                                                   # where those landmarks lie in the texture
-//! photo-peris build FACE_DIR TARGET.json CACHE [LANDMARKS_DIR]
-//!                                                   # warp the frame pairs, build the PERIs into FACE_DIR
+//! photo-peris build FACE_DIR CACHE VIEW.json...     # build the library into FACE_DIR
 //! ```
 //! `render` and `uv` must use the same SIZE: `uv` picks each landmark's pixel on the same render.
+//! A VIEW is where the texture holds the landmarks: `uv`'s output, or for a texture that is an atlas
+//! of photographs, `tools/assets/landmarks.py --image TEXTURE --crop X,Y,W,H` run on each of them.
+//! The frame pairs' landmarks are read from `tools/assets/landmarks/`.
 #![forbid(unsafe_code)]
 
 use std::path::{Path, PathBuf};
@@ -25,14 +27,11 @@ fn main() -> ExitCode {
     let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
         ["render", face, out, size] => render(Path::new(face), Path::new(out), size),
         ["uv", face, landmarks, size, out] => uv(Path::new(face), Path::new(landmarks), size, Path::new(out)),
-        ["build", face, target, cache] => {
-            build(Path::new(face), Path::new(target), Path::new(cache), &default_landmarks())
-        }
-        ["build", face, target, cache, landmarks] => {
-            build(Path::new(face), Path::new(target), Path::new(cache), Path::new(landmarks))
+        ["build", face, cache, views @ ..] if !views.is_empty() => {
+            build(Path::new(face), Path::new(cache), views, &default_landmarks())
         }
         _ => Err("usage: photo-peris render FACE_DIR OUT.png SIZE | uv FACE_DIR LANDMARKS.json SIZE OUT.json | \
-                  build FACE_DIR TARGET.json CACHE [LANDMARKS_DIR]"
+                  build FACE_DIR CACHE VIEW.json..."
             .into()),
     };
     match result {
@@ -108,39 +107,32 @@ fn uv(face: &Path, landmarks: &Path, size: &str, out: &Path) -> Result<(), Strin
     let json = serde_json::json!({
         "face": f.manifest.name,
         "render_size": size,
-        "landmarks": landmarks.file_name().map(|n| n.to_string_lossy().into_owned()),
-        "points": points,
+        "from": landmarks.file_name().map(|n| n.to_string_lossy().into_owned()),
+        "landmarks": points,
     });
     std::fs::write(out, serde_json::to_string(&json).map_err(|e| e.to_string())? + "\n")
         .map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn build(face_dir: &Path, target: &Path, cache: &Path, landmarks: &Path) -> Result<(), String> {
+fn build(face_dir: &Path, cache: &Path, views: &[&str], landmarks: &Path) -> Result<(), String> {
     let face = Face::load_dir(face_dir).map_err(|e| e.to_string())?;
-    let text = std::fs::read_to_string(target).map_err(|e| format!("{}: {e}", target.display()))?;
-    let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", target.display()))?;
-    let points: Vec<[f32; 2]> = doc["points"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|p| [p[0].as_f64().unwrap_or(f64::NAN) as f32, p[1].as_f64().unwrap_or(f64::NAN) as f32])
-                .collect()
-        })
-        .unwrap_or_default();
+    let size = (face.texture.width(), face.texture.height());
+    let views = views.iter().map(|v| photo_peris::View::read(Path::new(v), size)).collect::<Result<Vec<_>, _>>()?;
     let feature_points = face.model.feature_points.keys().filter_map(|&p| Some((p, face.texture_point(p)?))).collect();
-    let target = photo_peris::Target { texture: face.texture.clone(), points, feature_points };
+    let target = photo_peris::Target { texture: face.texture.clone(), views, feature_points };
     let photos = photo_peris::read_photos(&cache.join("frames"), landmarks)?;
-    let mesh = std::fs::read(cache.join("geometry_pipeline_metadata_landmarks.binarypb"))
-        .map_err(|e| format!("{}: {e}", cache.display()))?;
-    let triangles = mediapipe_triangles(&mesh)?;
-    let built = photo_peris::build(&target, &photos, &triangles)?;
+    let pb = cache.join("geometry_pipeline_metadata_landmarks.binarypb");
+    let mesh = std::fs::read(&pb).map_err(|e| format!("{}: {e}", pb.display()))?;
+    let built = photo_peris::build(&target, &photos, &photo_peris::triangles(&mesh)?)?;
     let manifest_path = face_dir.join(MANIFEST);
     let text = std::fs::read_to_string(&manifest_path).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     let mut manifest: Manifest =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     std::fs::create_dir_all(face_dir.join("peris")).map_err(|e| e.to_string())?;
     for b in built {
-        std::fs::write(face_dir.join(&b.entry.front), &b.png).map_err(|e| e.to_string())?;
+        for (path, bytes) in &b.files {
+            std::fs::write(face_dir.join(path), bytes).map_err(|e| e.to_string())?;
+        }
         manifest.peris.retain(|p| p.name != b.entry.name);
         println!("built {} ({})", b.entry.name, b.entry.front);
         manifest.peris.push(b.entry);
@@ -148,10 +140,4 @@ fn build(face_dir: &Path, target: &Path, cache: &Path, landmarks: &Path) -> Resu
     std::fs::write(&manifest_path, manifest.to_json()).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     Face::load_dir(face_dir).map_err(|e| format!("the face no longer loads: {e}"))?;
     Ok(())
-}
-
-/// MediaPipe's canonical triangles from the npm slice (a `GeometryPipelineMetadata` protobuf).
-fn mediapipe_triangles(bytes: &[u8]) -> Result<Vec<[u32; 3]>, String> {
-    let mesh = photo_peris::pb::canonical_mesh(bytes)?;
-    Ok(mesh.index_buffer.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }

@@ -322,6 +322,7 @@ pub fn build(
             rect: [rect.x, rect.y, rect.width, rect.height],
             front: format!("peris/{}.png", spec.name),
             side,
+            side_source: None,
             driving: spec.driving.iter().map(|&(fap, sign)| DrivingEntry { fap, sign }).collect(),
             fmax: spec.fmax,
             anchors,

@@ -1,0 +1,68 @@
+//! Matching the lighting of a photographed pair before the ratio is taken. The paper's photographs
+//! were lit alike; video frames are not: between a neutral and a smiling frame the head turns a
+//! little under the lights and the camera's exposure follows, so `E / N` carries a broad change of
+//! shading on top of the creases. That broad part is not the expression's (the mesh's shading moves
+//! with the geometry), and it would show as a lighter or darker patch ending at the region's edge.
+//! So the expressive image is first scaled, in linear light, by the ratio of the two images' local
+//! mean luminance (a wide Gaussian): what is left in `E / N` is the detail of the skin, the creases.
+
+use peri_engine::color::{decode, encode, luminance};
+use peri_engine::{Rect, Texture};
+
+/// The expressive image with its broad shading matched to the neutral one's inside `rect` (and a
+/// margin of three `sigma` around it, clipped to the texture): `E · blur(Y_N) / blur(Y_E)`.
+pub fn match_lighting(neutral: &Texture, expressive: &Texture, rect: Rect, sigma: f32) -> Texture {
+    let (tw, th) = (neutral.width() as i64, neutral.height() as i64);
+    let margin = (3.0 * sigma).ceil() as i64;
+    let x0 = (i64::from(rect.x) - margin).max(0);
+    let y0 = (i64::from(rect.y) - margin).max(0);
+    let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
+    let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
+    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let lum = |t: &Texture| -> Vec<f32> {
+        let mut v = Vec::with_capacity(w * h);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                v.push(luminance(t.get(x as u32, y as u32).map(decode)));
+            }
+        }
+        v
+    };
+    let (n, e) = (blur(&lum(neutral), w, h, sigma), blur(&lum(expressive), w, h, sigma));
+    let mut out = expressive.clone();
+    for y in rect.y..rect.y + rect.height {
+        for x in rect.x..rect.x + rect.width {
+            let k = (i64::from(y) - y0) as usize * w + (i64::from(x) - x0) as usize;
+            let gain = (n[k] / e[k].max(1e-4)).clamp(0.25, 4.0);
+            let c = expressive.get(x, y).map(|v| encode(decode(v) * gain));
+            out.set(x, y, c);
+        }
+    }
+    out
+}
+
+/// A Gaussian blur of a `w × h` plane, separable, the kernel cut at three sigma and renormalised
+/// at the plane's edges.
+fn blur(plane: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let r = (3.0 * sigma).ceil() as i64;
+    let kernel: Vec<f32> = (-r..=r).map(|i| (-(i as f32).powi(2) / (2.0 * sigma * sigma)).exp()).collect();
+    let pass = |src: &[f32], along_x: bool| -> Vec<f32> {
+        let mut dst = vec![0.0; src.len()];
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let (mut sum, mut weight) = (0.0, 0.0);
+                for (j, &kv) in kernel.iter().enumerate() {
+                    let d = j as i64 - r;
+                    let (sx, sy) = if along_x { (x + d, y) } else { (x, y + d) };
+                    if sx >= 0 && sy >= 0 && sx < w as i64 && sy < h as i64 {
+                        sum += kv * src[sy as usize * w + sx as usize];
+                        weight += kv;
+                    }
+                }
+                dst[y as usize * w + x as usize] = sum / weight;
+            }
+        }
+        dst
+    };
+    pass(&pass(plane, true), false)
+}
