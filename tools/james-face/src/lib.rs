@@ -13,9 +13,11 @@ mod readme;
 
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 use std::io;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
+use peri_engine::Face;
+use peri_engine::face::MemoryFiles;
 use peri_engine::face::manifest::{FORMAT, HeadEntry, Manifest, PartEntry, RegionEntry, RigEntry};
 use peri_engine::model::obj::write_obj;
 use peri_engine::model::parse_obj;
@@ -71,17 +73,42 @@ pub struct Inputs {
     pub ljson: String,
     /// menpo3d's `LICENSE.txt`.
     pub licence: String,
+    /// The expression frames the PERIs are built from (`CACHE/frames/` and their landmarks).
+    pub photos: BTreeMap<String, photo_peris::Photo>,
+    /// MediaPipe's canonical mesh slice (`CACHE/geometry_pipeline_metadata_landmarks.binarypb`): its
+    /// triangles.
+    pub mesh_pb: Vec<u8>,
+    /// The texture's two photographs' landmarks ([`VIEWS`]).
+    pub views: Vec<String>,
+}
+
+/// The landmark files of the texture's two photographs, in `tools/assets/landmarks/`: made by
+/// `tools/assets/landmarks.py --image assets/faces/james/texture.jpg --crop …` on each.
+pub const VIEWS: [&str; 2] = ["james-texture-a.json", "james-texture-b.json"];
+
+/// `tools/assets/landmarks/`.
+pub fn landmarks_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/landmarks")
 }
 
 impl Inputs {
-    /// Reads the inputs from `cache/james/`.
+    /// Reads the scan from `cache/james/`, the frames from `cache/frames/`, MediaPipe's mesh from the
+    /// cache, and the landmark files from [`landmarks_dir`].
     pub fn read(cache: &Path) -> io::Result<Inputs> {
         let d = cache.join("james");
+        let named = |p: &Path, e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", p.display()));
+        let read = |p: &Path| std::fs::read(p).map_err(|e| named(p, e));
+        let text = |p: &Path| std::fs::read_to_string(p).map_err(|e| named(p, e));
+        let landmarks = landmarks_dir();
         Ok(Inputs {
-            obj: std::fs::read_to_string(d.join("james.obj"))?,
-            jpg: std::fs::read(d.join("james.jpg"))?,
-            ljson: std::fs::read_to_string(d.join("james.ljson"))?,
-            licence: std::fs::read_to_string(d.join("LICENSE.txt"))?,
+            obj: text(&d.join("james.obj"))?,
+            jpg: read(&d.join("james.jpg"))?,
+            ljson: text(&d.join("james.ljson"))?,
+            licence: text(&d.join("LICENSE.txt"))?,
+            photos: photo_peris::read_photos(&cache.join("frames"), &landmarks)
+                .map_err(|e| io::Error::new(io::ErrorKind::NotFound, e))?,
+            mesh_pb: read(&cache.join("geometry_pipeline_metadata_landmarks.binarypb"))?,
+            views: VIEWS.iter().map(|v| text(&landmarks.join(v))).collect::<io::Result<_>>()?,
         })
     }
 }
@@ -246,7 +273,7 @@ pub struct Built {
 }
 
 /// Every file of the face folder.
-pub fn generate(inputs: &Inputs) -> Generated {
+pub fn generate(inputs: &Inputs) -> Result<Generated, String> {
     let (built, texture) = build(inputs);
     let obj = obj_text(&built.work);
     let parsed = parse_obj(&obj).expect("the written OBJ parses");
@@ -284,8 +311,10 @@ pub fn generate(inputs: &Inputs) -> Generated {
         },
         peris: Vec::new(),
     };
+    let peris = peris(inputs, &manifest, &obj, &texture)?;
+    let manifest = Manifest { peris: peris.iter().map(|b| b.entry.clone()).collect(), ..manifest };
     let json = manifest.to_json();
-    let readme = readme::text(&built, &manifest, &parsed);
+    let readme = readme::text(&built, &manifest, &parsed, &peris);
     let mut files = vec![
         ("LICENSE.txt".to_string(), inputs.licence.clone().into_bytes()),
         ("README.md".to_string(), readme.into_bytes()),
@@ -293,15 +322,40 @@ pub fn generate(inputs: &Inputs) -> Generated {
         ("mesh.obj".to_string(), obj.into_bytes()),
         ("texture.jpg".to_string(), texture),
     ];
+    files.extend(peris.into_iter().flat_map(|b| b.files));
     files.sort_by(|a, b| a.0.cmp(&b.0));
-    Generated { files }
+    Ok(Generated { files })
+}
+
+/// The PERI library (`tools/photo-peris`) on this face: its texture holds two photographs of the
+/// head, one from each side, each with its own landmarks ([`VIEWS`]).
+fn peris(inputs: &Inputs, manifest: &Manifest, obj: &str, texture: &[u8]) -> Result<Vec<photo_peris::Built>, String> {
+    let json = manifest.to_json();
+    let files: [(&str, &[u8]); 3] =
+        [("face.json", json.as_bytes()), ("mesh.obj", obj.as_bytes()), ("texture.jpg", texture)];
+    let face = Face::load(&MemoryFiles { label: "james", files: &files }).map_err(|e| e.to_string())?;
+    let size = (face.texture.width(), face.texture.height());
+    let views = inputs
+        .views
+        .iter()
+        .zip(VIEWS)
+        .map(|(t, name)| photo_peris::View::parse(t, size).map_err(|e| format!("{name}: {e}")))
+        .collect::<Result<_, _>>()?;
+    let feature_points = face.model.feature_points.keys().filter_map(|&p| Some((p, face.texture_point(p)?))).collect();
+    let target = photo_peris::Target { texture: face.texture.clone(), views, feature_points };
+    let triangles = photo_peris::triangles(&inputs.mesh_pb)?;
+    photo_peris::build(&target, &inputs.photos, &triangles)
 }
 
 /// Writes the folder, replacing the files of the same names.
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
     for (path, bytes) in &generated.files {
-        std::fs::write(dir.join(path), bytes)?;
+        let to = dir.join(path);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        std::fs::write(to, bytes)?;
     }
     Ok(())
 }

@@ -15,11 +15,20 @@ fn main() -> ExitCode {
     let inputs = match james_face::Inputs::read(&cache) {
         Ok(i) => i,
         Err(e) => {
-            eprintln!("james-face: {}: {e} (run tools/assets/fetch.sh first)", cache.display());
+            eprintln!(
+                "james-face: {}: {e} (run tools/assets/fetch.sh and tools/assets/landmarks.py first)",
+                cache.display()
+            );
             return ExitCode::FAILURE;
         }
     };
-    let generated = james_face::generate(&inputs);
+    let generated = match james_face::generate(&inputs) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("james-face: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
     if let Err(e) = james_face::write(&dir, &generated) {
         eprintln!("james-face: {}: {e}", dir.display());
         return ExitCode::FAILURE;

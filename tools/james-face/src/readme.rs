@@ -9,7 +9,7 @@ fn f(x: f32) -> String {
     format!("{x:.3}")
 }
 
-pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
+pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris::Built]) -> String {
     let p = |name: &str| parsed.positions[m.feature_points[name] as usize];
     let irisd = p("3.1").y - p("3.3").y;
     let es = p("3.5").x - p("3.6").x;
@@ -200,6 +200,27 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh) -> String {
     s += &format!("| ENS0 | 3.5.y − 9.15.y | {} |\n", f(ens));
     s += &format!("| MNS0 | 9.15.y − 2.2.y | {} |\n", f(mns));
     s += &format!("| MW0 | 8.3.x − 8.4.x | {} |\n", f(mw));
+    s += "\n## PERIs\n\n";
+    s += "The library of `tools/photo-peris`, built by the converter (so it needs the photo frames too: \
+          `tools/assets/landmarks.py --cache target/assets-cache` puts them in the cache). The scan's texture \
+          is two photographs of the head, one from each side, joined at the face's middle: the mesh takes the \
+          face's right half from the left photograph and its left half from the right one. Each photograph was \
+          landmarked on its own (`tools/assets/landmarks/james-texture-a.json`, `-b.json`: \
+          `landmarks.py --image assets/faces/james/texture.jpg --crop 0,0,532,600`, and `--crop 532,0,492,600`), \
+          so each holds a whole face's 468 landmarks. A region on one side of the face is built on the \
+          photograph that sees that side best (where that eye is widest); a region across the middle (the \
+          forehead, the glabella) is built once on each, as `NAME_r` and `NAME_l`, each serving the half of the \
+          face the mesh takes from that photograph. Anchors are feature points inside the same photograph.\n\n";
+    s += "Before the ratio, the expressive frame's broad shading is matched to the neutral one's (a Gaussian of \
+          0.15 eye widths: the clips' lighting and exposure change between frames, which would otherwise show \
+          as a lighter or darker patch), and a photo PERI never lightens the skin more than 1.15× (brighter is a \
+          video frame's glint on stubble). **Synthetic parts**, said so by `source`/`side_source` in `face.json` \
+          and `facecast model inspect`: the forehead (none of the clips raises the brows, so its furrows are \
+          painted on this texture: four, between the brows' top and the face outline's top, a lit ridge above \
+          each, then built with the same five steps) and the smile creases' side views (no clip is filmed from \
+          the side: the side view is the front photo ratio with its log deepened 1.35×, the crease seen at an \
+          angle).\n\n";
+    s += &photo_peris::readme_section(peris);
     s += "\n## Licence\n\nThe scan (mesh, texture, landmarks) is part of menpo3d, © the menpo team, BSD-3-Clause: \
           see `LICENSE.txt`. The conversion program is facecast's (MIT OR Apache-2.0).\n";
     s

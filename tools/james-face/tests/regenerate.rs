@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use fap_codec::{FapFrame, FeaturePoint};
 use peri_engine::Face;
 
-const HINT: &str = "run tools/assets/fetch.sh, then `cargo run -p james-face --release -- target/assets-cache \
+const HINT: &str = "run tools/assets/fetch.sh and tools/assets/landmarks.py, then `cargo run -p james-face --release -- target/assets-cache \
                     assets/faces/james`, and commit";
 
 fn repo() -> PathBuf {
@@ -23,13 +23,22 @@ fn cache() -> PathBuf {
     std::env::var_os("JAMES_FACE_CACHE").map(PathBuf::from).unwrap_or_else(|| repo().join("target/assets-cache"))
 }
 
+/// Every file under `dir`, as `/`-separated paths relative to it, sorted.
 fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("a readable folder")
-        .map(|e| e.expect("an entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
+    let mut out = Vec::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).expect("a readable folder") {
+            let path = e.expect("an entry").path();
+            if path.is_dir() {
+                todo.push(path);
+            } else {
+                out.push(path.strip_prefix(dir).expect("inside").to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    out.sort();
+    out
 }
 
 #[test]
@@ -38,13 +47,13 @@ fn the_committed_folder_is_what_the_converter_makes_when_the_inputs_are_fetched(
         // Through the stderr handle, not eprintln!, so that the test harness does not capture it.
         let _ = writeln!(
             std::io::stderr(),
-            "SKIPPED: no fetched inputs under {} (fresh clones have none; run tools/assets/fetch.sh to check the \
-             committed folder against the converter)",
+            "SKIPPED: no fetched inputs under {} (fresh clones have none; run tools/assets/fetch.sh and tools/assets/landmarks.py to \
+             check the committed folder against the converter)",
             cache().display()
         );
         return;
     };
-    let generated = james_face::generate(&inputs);
+    let generated = james_face::generate(&inputs).expect("the folder generates");
     let names: Vec<String> = generated.files.iter().map(|(p, _)| p.clone()).collect();
     for (path, new) in &generated.files {
         let old = std::fs::read(committed().join(path)).unwrap_or_else(|e| panic!("{path}: {e}: {HINT}"));
@@ -57,7 +66,7 @@ fn the_committed_folder_is_what_the_converter_makes_when_the_inputs_are_fetched(
     }
     assert_eq!(files_in(&committed()), names, "the committed folder has other files than the converter makes: {HINT}");
     // Twice the same bytes.
-    let again = james_face::generate(&inputs);
+    let again = james_face::generate(&inputs).expect("the folder generates");
     assert!(again.files == generated.files, "two runs differ");
 }
 
