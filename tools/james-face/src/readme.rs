@@ -211,13 +211,14 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
           photograph that sees that side best (where that eye is widest); a region across the middle (the \
           forehead, the glabella) is built once on each, as `NAME_r` and `NAME_l`, each serving the half of the \
           face the mesh takes from that photograph. Anchors are feature points inside the same photograph.\n\n";
-    s += "Before the ratio, the expressive frame's broad shading is matched to the neutral one's (a Gaussian of \
-          0.15 eye widths: the clips' lighting and exposure change between frames, which would otherwise show \
+    s += "Before the ratio, both frames are softened by a Gaussian of 0.025 eye widths (two video frames never \
+          align to the pixel, and their pores and stubble would leave a mottle), the expressive frame's broad \
+          shading is matched to the neutral one's (a Gaussian of 0.4 eye widths: the clips' lighting and exposure change between frames, which would otherwise show \
           as a lighter or darker patch), and a photo PERI never lightens the skin more than 1.15× (brighter is a \
           video frame's glint on stubble). **Synthetic parts**, said so by `source`/`side_source` in `face.json` \
           and `facecast model inspect`: the forehead (none of the clips raises the brows, so its furrows are \
           painted on this texture: four, between the brows' top and the face outline's top, a lit ridge above \
-          each, then built with the same five steps) and the smile creases' side views (no clip is filmed from \
+          each, fading out over hair, then built with the same five steps) and the smile creases' side views (no clip is filmed from \
           the side: the side view is the front photo ratio with its log deepened 1.35×, the crease seen at an \
           angle).\n\n";
     s += &photo_peris::readme_section(peris);

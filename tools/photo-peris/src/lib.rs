@@ -129,9 +129,16 @@ fn extend_edges(image: &mut Texture, covered: &[bool], steps: usize) {
     }
 }
 
+/// The small Gaussian both frames of a pair are softened by before the ratio
+/// ([`lighting::soften`]), in eye widths.
+const DETAIL_SIGMA: f32 = 0.025;
+
+/// How far around a kept contour (eyes, brows, lips) the ratio stays 1, in eye widths.
+const KEEP_MARGIN: f32 = 0.12;
+
 /// The width of the Gaussian that separates broad shading from the skin's detail
 /// ([`lighting::match_lighting`]), in eye widths.
-const LIGHTING_SIGMA: f32 = 0.15;
+const LIGHTING_SIGMA: f32 = 0.4;
 
 /// The most a photo PERI may lighten the skin: creases darken, and their ridges catch a little
 /// light, but anything brighter is a video frame's glint on oily skin or stubble, which would
@@ -179,10 +186,13 @@ pub fn build(target: &Target, photos: &BTreeMap<String, Photo>, triangles: &[[u3
                     }
                     let (neutral, n_cov) = &warped[&(n, v)];
                     let (expressive, e_cov) = &warped[&(e, v)];
-                    let covered = n_cov.iter().zip(e_cov).map(|(a, b)| *a && *b).collect();
-                    let sigma = LIGHTING_SIGMA * view.eye_width(true).max(view.eye_width(false));
-                    let expressive = lighting::match_lighting(neutral, expressive, rect, sigma);
-                    Pair { neutral: neutral.clone(), expressive, covered }
+                    let covered: Vec<bool> = n_cov.iter().zip(e_cov).map(|(a, b)| *a && *b).collect();
+                    let unit = view.eye_width(true).max(view.eye_width(false));
+                    let neutral = lighting::soften(neutral, rect, DETAIL_SIGMA * unit);
+                    let expressive = lighting::soften(expressive, rect, DETAIL_SIGMA * unit);
+                    let expressive =
+                        lighting::match_lighting(&neutral, &expressive, &covered, rect, LIGHTING_SIGMA * unit);
+                    Pair { neutral, expressive, covered }
                 }
                 Origin::PaintedForehead => Pair {
                     neutral: target.texture.clone(),
@@ -191,11 +201,9 @@ pub fn build(target: &Target, photos: &BTreeMap<String, Photo>, triangles: &[[u3
                 },
             };
             // Keep the contours geometry moves, and whatever a warp did not cover. Contours are
-            // grown by a quarter of their size: lids, lashes and the lip line move with them.
-            let grown = |b: [f32; 4]| {
-                let (gx, gy) = ((b[2] - b[0]) * 0.25, (b[3] - b[1]) * 0.25);
-                [b[0] - gx, b[1] - gy, b[2] + gx, b[3] + gy]
-            };
+            // grown by KEEP_MARGIN eye widths on every side: lids, lashes and the lip line move with them.
+            let margin = KEEP_MARGIN * view.eye_width(true).max(view.eye_width(false));
+            let grown = |b: [f32; 4]| [b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin];
             let mut keep: Vec<_> = spec.keep.iter().map(|set| rect_of(grown(bbox(&view.points, set)), size)).collect();
             for y in rect.y..rect.y + rect.height {
                 for x in rect.x..rect.x + rect.width {

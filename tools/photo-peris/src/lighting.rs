@@ -9,9 +9,11 @@
 use peri_engine::color::{decode, encode, luminance};
 use peri_engine::{Rect, Texture};
 
-/// The expressive image with its broad shading matched to the neutral one's inside `rect` (and a
-/// margin of three `sigma` around it, clipped to the texture): `E · blur(Y_N) / blur(Y_E)`.
-pub fn match_lighting(neutral: &Texture, expressive: &Texture, rect: Rect, sigma: f32) -> Texture {
+/// The expressive image with its broad shading matched to the neutral one's inside `rect`:
+/// `E · blur(Y_N) / blur(Y_E)`, the blurs over the pixels both photos `covered` (row-major over the
+/// texture) within three `sigma` of the rectangle, so that what a warp left uncovered does not pull
+/// the means.
+pub fn match_lighting(neutral: &Texture, expressive: &Texture, covered: &[bool], rect: Rect, sigma: f32) -> Texture {
     let (tw, th) = (neutral.width() as i64, neutral.height() as i64);
     let margin = (3.0 * sigma).ceil() as i64;
     let x0 = (i64::from(rect.x) - margin).max(0);
@@ -19,6 +21,11 @@ pub fn match_lighting(neutral: &Texture, expressive: &Texture, rect: Rect, sigma
     let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
     let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
     let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let tw_u = tw as usize;
+    let mask: Vec<f32> = (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| (y as usize, x as usize)))
+        .map(|(y, x)| if covered[y * tw_u + x] { 1.0 } else { 0.0 })
+        .collect();
     let lum = |t: &Texture| -> Vec<f32> {
         let mut v = Vec::with_capacity(w * h);
         for y in y0..y1 {
@@ -26,16 +33,50 @@ pub fn match_lighting(neutral: &Texture, expressive: &Texture, rect: Rect, sigma
                 v.push(luminance(t.get(x as u32, y as u32).map(decode)));
             }
         }
-        v
+        v.iter().zip(&mask).map(|(l, m)| l * m).collect()
     };
+    let weight = blur(&mask, w, h, sigma);
     let (n, e) = (blur(&lum(neutral), w, h, sigma), blur(&lum(expressive), w, h, sigma));
     let mut out = expressive.clone();
     for y in rect.y..rect.y + rect.height {
         for x in rect.x..rect.x + rect.width {
             let k = (i64::from(y) - y0) as usize * w + (i64::from(x) - x0) as usize;
-            let gain = (n[k] / e[k].max(1e-4)).clamp(0.25, 4.0);
+            // Both means are over the same covered pixels: their weights cancel in the ratio.
+            let gain = if weight[k] > 1e-3 { (n[k] / e[k].max(1e-6)).clamp(0.25, 4.0) } else { 1.0 };
             let c = expressive.get(x, y).map(|v| encode(decode(v) * gain));
             out.set(x, y, c);
+        }
+    }
+    out
+}
+
+/// `image` with `rect` softened by a small Gaussian (per channel, in linear light): two video frames
+/// never align to the pixel, and their pores and stubble would leave a mottle of dark and light
+/// specks in `E / N` that is no crease. A crease is several pixels wide and survives.
+pub fn soften(image: &Texture, rect: Rect, sigma: f32) -> Texture {
+    let (tw, th) = (image.width() as i64, image.height() as i64);
+    let margin = (3.0 * sigma).ceil() as i64;
+    let x0 = (i64::from(rect.x) - margin).max(0);
+    let y0 = (i64::from(rect.y) - margin).max(0);
+    let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
+    let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
+    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let planes: Vec<Vec<f32>> = (0..3)
+        .map(|c| {
+            let mut v = Vec::with_capacity(w * h);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    v.push(decode(image.get(x as u32, y as u32)[c]));
+                }
+            }
+            blur(&v, w, h, sigma)
+        })
+        .collect();
+    let mut out = image.clone();
+    for y in rect.y..rect.y + rect.height {
+        for x in rect.x..rect.x + rect.width {
+            let k = (i64::from(y) - y0) as usize * w + (i64::from(x) - x0) as usize;
+            out.set(x, y, [encode(planes[0][k]), encode(planes[1][k]), encode(planes[2][k])]);
         }
     }
     out

@@ -10,7 +10,7 @@ use crate::view::View;
 
 /// Furrows across the forehead: how far each lies from the brows' top towards the face outline's
 /// top, and how dark its middle is (a factor off the skin's colour).
-const FURROWS: [(f32, f32); 4] = [(0.26, 0.30), (0.43, 0.32), (0.60, 0.28), (0.76, 0.20)];
+const FURROWS: [(f32, f32); 4] = [(0.26, 0.22), (0.43, 0.24), (0.60, 0.21), (0.76, 0.15)];
 /// A furrow's half-width, and the lit ridge's offset above it and strength, in eye widths.
 const FURROW_WIDTH: f32 = 0.035;
 const RIDGE_OFFSET: f32 = 0.07;
@@ -19,7 +19,7 @@ const RIDGE_LIGHT: f32 = 0.06;
 const SAMPLES: usize = 96;
 
 /// A point `t` (0..1 by arc length) along the polyline through `set`'s landmarks.
-fn along(points: &[[f32; 2]], set: &[usize], t: f32) -> [f32; 2] {
+pub(crate) fn along(points: &[[f32; 2]], set: &[usize], t: f32) -> [f32; 2] {
     let p: Vec<[f32; 2]> = set.iter().map(|&i| points[i]).collect();
     let lens: Vec<f32> =
         p.windows(2).map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt()).collect();
@@ -35,11 +35,37 @@ fn along(points: &[[f32; 2]], set: &[usize], t: f32) -> [f32; 2] {
     p[0]
 }
 
+/// How much darker than the skin just above the brows a pixel may be (octaves of luminance) and
+/// still take furrows fully, and from where it takes none: hair over the forehead is several times
+/// darker than the skin it covers, while the skin's own shading stays within about one octave.
+const DARKER: (f32, f32) = (0.5, 1.0);
+
+fn lum(c: [u8; 3]) -> f32 {
+    peri_engine::color::luminance(c.map(peri_engine::color::decode)).max(1e-4)
+}
+
 /// The neutral texture with forehead furrows painted into `rect`: each furrow runs between the
 /// brows' top line and the face outline's top, bending with both, a little wavy, fading out at its
-/// ends, with a lit ridge just above it.
+/// ends, with a lit ridge just above it; pixels much darker than the skin just above the brows (a
+/// fringe of hair) take less of them, or none.
 pub fn forehead(texture: &Texture, view: &View, rect: Rect) -> Texture {
     let unit = view.eye_width(true).max(view.eye_width(false));
+    // The skin: the median luminance along the line a tenth of the way up from the brows.
+    let mut samples: Vec<f32> = (0..=40)
+        .map(|s| {
+            let t = 0.2 + 0.6 * s as f32 / 40.0;
+            let (b, top) = (along(&view.points, marks::BROW_TOP, t), along(&view.points, marks::FOREHEAD_TOP, t));
+            let x = (b[0] + 0.1 * (top[0] - b[0])).clamp(0.0, texture.width() as f32 - 1.0);
+            let y = (b[1] + 0.1 * (top[1] - b[1])).clamp(0.0, texture.height() as f32 - 1.0);
+            lum(texture.get(x as u32, y as u32))
+        })
+        .collect();
+    samples.sort_by(f32::total_cmp);
+    let skin = samples[samples.len() / 2];
+    let skin_like = |c: [u8; 3]| {
+        let darker = (skin / lum(c)).log2().max(0.0);
+        1.0 - smooth((darker - DARKER.0) / (DARKER.1 - DARKER.0))
+    };
     let furrows: Vec<(Vec<[f32; 2]>, f32)> = FURROWS
         .iter()
         .enumerate()
@@ -82,6 +108,7 @@ pub fn forehead(texture: &Texture, view: &View, rect: Rect) -> Texture {
                 factor *= 1.0 - taper * (dark - light);
             }
             if factor != 1.0 {
+                let factor = 1.0 + (factor - 1.0) * skin_like(texture.get(x, y));
                 let c = out.get(x, y).map(|v| (f32::from(v) * factor).round().clamp(0.0, 255.0) as u8);
                 out.set(x, y, c);
             }

@@ -45,8 +45,8 @@ pub enum Layout {
     /// Beside a corner landmark, away from the face's middle: `(corner, width, height, shift)` in
     /// units of the width of the eye on that side (corner to corner).
     Beside(usize, f32, f32, f32),
-    /// From just above the brows ([`marks::BROW_TOP`]) to the top of the face outline
-    /// ([`marks::FOREHEAD_TOP`]).
+    /// From just above the brows ([`marks::BROW_TOP`]) to 0.88 of the way to the top of the face
+    /// outline ([`marks::FOREHEAD_TOP`]).
     Forehead,
 }
 
@@ -145,7 +145,7 @@ pub const SPECS: &[Spec] = &[
     },
     Spec {
         name: "dimple_l",
-        origin: Origin::Photos("single_face-9", "single_face-40"),
+        origin: Origin::Photos("wolfgang-245", "wolfgang-305"),
         side: Side::Left,
         layout: Layout::Beside(291, 1.03, 1.83, 0.34),
         keep: &[marks::LIPS],
@@ -157,7 +157,7 @@ pub const SPECS: &[Spec] = &[
     },
     Spec {
         name: "dimple_r",
-        origin: Origin::Photos("single_face-9", "single_face-40"),
+        origin: Origin::Photos("wolfgang-245", "wolfgang-305"),
         side: Side::Right,
         layout: Layout::Beside(61, 1.03, 1.83, 0.34),
         keep: &[marks::LIPS],

@@ -170,9 +170,21 @@ pub fn layout(layout: Layout, view: &View, size: (u32, u32)) -> Option<Rect> {
             [cx - w * unit / 2.0, c[1] - h * unit / 2.0, cx + w * unit / 2.0, c[1] + h * unit / 2.0]
         }
         Layout::Forehead => {
+            // Up to 0.88 of the way from the brows' top to the outline's top, which lies at or in
+            // the hairline: the furrows stop at 0.76, and the builder's border ring stays on skin.
             let brows = bbox(pts, marks::BROW_TOP);
             let top = bbox(pts, marks::FOREHEAD_TOP);
-            [brows[0].min(top[0]), top[1], brows[2].max(top[2]), brows[3]]
+            let upper = (0..=32)
+                .map(|s| {
+                    let t = s as f32 / 32.0;
+                    let (b, o) = (
+                        crate::painted::along(pts, marks::BROW_TOP, t),
+                        crate::painted::along(pts, marks::FOREHEAD_TOP, t),
+                    );
+                    b[1] + 0.88 * (o[1] - b[1])
+                })
+                .fold(f32::MAX, f32::min);
+            [brows[0].min(top[0]), upper, brows[2].max(top[2]), brows[3]]
         }
     };
     let a = view.area;
