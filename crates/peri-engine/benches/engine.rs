@@ -93,7 +93,7 @@ fn benches(c: &mut Criterion) {
     });
 
     // A whole frame of the default face folder: deform, compose its PERIs, render 512 × 512.
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/synthetic");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/james");
     let face = std::sync::Arc::new(Face::load_dir(dir).expect("the default face folder loads"));
     let mut player = Player::new(face).unwrap();
     let mut smile = FapFrame::default();
@@ -102,7 +102,7 @@ fn benches(c: &mut Criterion) {
     }
     smile.set(49, 15_000);
     let options = DrawOptions::default();
-    c.bench_function("play a frame of assets/faces/synthetic with PERIs, 512x512", |b| {
+    c.bench_function("play a frame of assets/faces/james with PERIs, 512x512", |b| {
         b.iter(|| player.draw(black_box(&smile), &options))
     });
 }

@@ -130,7 +130,8 @@ impl Player {
         let mesh = &self.face.model.mesh;
         if options.peris && !self.peris.is_empty() {
             self.composer.compose(&self.face.texture, &mut self.composed, &self.peris, &frame, options.blend);
-            self.with_peris.set_texture(&self.composed);
+            // The composer writes only the PERIs' rectangles: only those need decoding again.
+            self.with_peris.update_texture(&self.composed, self.peris.iter().map(|p| p.rect));
             self.with_peris.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
         } else {
             self.plain.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)

@@ -5,7 +5,7 @@ use std::fmt;
 use glam::Vec4;
 
 use crate::color::float_tables;
-use crate::texture::Texture;
+use crate::texture::{Rect, Texture};
 
 /// A texture in linear light, one `Vec4` (r, g, b, unused) per texel, with one more column and one
 /// more row that repeat the last ones: the four texels of a bilinear sample are then always
@@ -62,6 +62,41 @@ impl LinearTexture {
         self.texels.extend_from_within(last_row..);
         self.size = [w as f32, h as f32];
         self.max = [(w - 1).min(MAX_TEXEL) as f32, (h - 1).min(MAX_TEXEL) as f32];
+    }
+
+    /// Re-decodes the texels of `rect` from `texture`, which must be the same size as the texture
+    /// last set (otherwise, or for an empty one, the whole texture is set again): the texels are then
+    /// those [`LinearTexture::set`] would give, padding included.
+    pub(super) fn update(&mut self, texture: &Texture, rect: Rect) {
+        let (w, h) = (texture.width() as usize, texture.height() as usize);
+        if w == 0 || h == 0 || self.size != [w as f32, h as f32] {
+            self.set(texture);
+            return;
+        }
+        let (decode, _) = float_tables();
+        let (kept_w, kept_h) = (w.min(MAX_TEXEL + 2), h.min(MAX_TEXEL + 2));
+        let (x0, y0) = ((rect.x as usize).min(kept_w), (rect.y as usize).min(kept_h));
+        let x1 = (rect.x as usize).saturating_add(rect.width as usize).min(kept_w);
+        let y1 = (rect.y as usize).saturating_add(rect.height as usize).min(kept_h);
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
+        let pixels = texture.pixels();
+        for y in y0..y1 {
+            let (src, dst) = (&pixels[y * w + x0..y * w + x1], y * self.stride + x0);
+            for (t, p) in self.texels[dst..dst + (x1 - x0)].iter_mut().zip(src) {
+                *t = Vec4::new(decode[usize::from(p[0])], decode[usize::from(p[1])], decode[usize::from(p[2])], 0.0);
+            }
+            if x1 == kept_w {
+                // The padding column repeats the last texel.
+                self.texels[y * self.stride + kept_w] = self.texels[y * self.stride + kept_w - 1];
+            }
+        }
+        if y1 == kept_h {
+            // The padding row repeats the last row.
+            let last = (kept_h - 1) * self.stride;
+            self.texels.copy_within(last + x0..last + self.stride, kept_h * self.stride + x0);
+        }
     }
 
     /// Width and height: texture coordinates times these, less ½, are texel positions.

@@ -33,7 +33,7 @@ use glam::{Mat4, Vec2, Vec3, Vec4};
 
 use crate::color::float_tables;
 use crate::model::Mesh;
-use crate::texture::Texture;
+use crate::texture::{Rect, Texture};
 use linear::LinearTexture;
 use raster::{BAND_ROWS, Corner, Rows, Scene};
 
@@ -152,6 +152,15 @@ impl Renderer {
     /// Replaces the texture.
     pub fn set_texture(&mut self, texture: &Texture) {
         self.texture.set(texture);
+    }
+
+    /// Takes the pixels of `rects` from `texture`, the rest staying as they are: the same as
+    /// [`Renderer::set_texture`] when `texture` differs from the last one set only there (a
+    /// texture of another size is set whole).
+    pub fn update_texture(&mut self, texture: &Texture, rects: impl IntoIterator<Item = Rect>) {
+        for rect in rects {
+            self.texture.update(texture, rect);
+        }
     }
 
     /// Draws each frame on `threads` threads (the calling one and `threads − 1` scoped ones); 0

@@ -338,3 +338,35 @@ fn snapping_rounds_as_f32_round_does() {
         assert_eq!(raster::round(v), v.round() as i64, "{v}");
     }
 }
+
+#[test]
+fn updating_rectangles_of_the_texture_is_setting_all_of_it() {
+    let texel = |x: u32, y: u32, k: u32| [(x * 7 + y * 3 + k) as u8, (x * 11 + k * 5) as u8, (y * 13 + k) as u8];
+    let paint = |k: u32| {
+        let mut t = Texture::filled(37, 23, [0, 0, 0]);
+        for y in 0..23 {
+            for x in 0..37 {
+                t.set(x, y, texel(x, y, 0));
+            }
+        }
+        // Rectangles that differ: one inside, one on the right and bottom edges, one over the top-left.
+        for (x0, y0, w, h) in [(5, 4, 6, 5), (30, 17, 7, 6), (0, 0, 3, 2)] {
+            for y in y0..y0 + h {
+                for x in x0..x0 + w {
+                    t.set(x, y, texel(x, y, k));
+                }
+            }
+        }
+        t
+    };
+    let (before, after) = (paint(0), paint(90));
+    let mut updated = LinearTexture::new(&before);
+    for r in [Rect::new(5, 4, 6, 5), Rect::new(30, 17, 7, 6), Rect::new(0, 0, 3, 2), Rect::new(40, 0, 5, 5)] {
+        updated.update(&after, r);
+    }
+    assert!(updated == LinearTexture::new(&after), "the updated texels differ from the whole texture's");
+    // A texture of another size is set whole.
+    let other = Texture::filled(8, 8, [200, 100, 50]);
+    updated.update(&other, Rect::new(0, 0, 1, 1));
+    assert!(updated == LinearTexture::new(&other));
+}
