@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The folder of the face used when no `--model` is given.
-const DEFAULT_FACE: &str = "assets/faces/synthetic";
+const DEFAULT_FACE: &str = "assets/faces/james";
 
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap()).join(DEFAULT_FACE);

@@ -141,7 +141,118 @@ fn model_inspect_json_has_the_documented_keys() {
     assert!(String::from_utf8_lossy(&text.stdout).contains("FAPU"));
 }
 
-/// A copy of the default face folder to write into.
+/// The embedded face is the scanned head, with at least six PERIs: photographed glabella, crow's
+/// feet and smile creases; the forehead and the creases' side views said to be synthetic.
+#[test]
+fn the_default_face_is_james_with_photo_peris() {
+    let o = ok(&["model", "inspect", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["name"], "james");
+    let peris = v["peris"].as_array().unwrap();
+    assert!(peris.len() >= 6, "{} PERIs", peris.len());
+    let source = |name: &str| {
+        let p = peris.iter().find(|p| p["name"] == name).unwrap_or_else(|| panic!("no PERI {name}"));
+        (p["source"].as_str().unwrap().to_string(), p["side_source"].as_str().map(str::to_string))
+    };
+    for name in ["glabella_l", "glabella_r", "canthus_l", "canthus_r"] {
+        assert_eq!(source(name), ("photo".to_string(), None), "{name}");
+    }
+    for name in ["dimple_l", "dimple_r"] {
+        assert_eq!(source(name), ("photo".to_string(), Some("synthetic".to_string())), "{name}");
+    }
+    for name in ["forehead_l", "forehead_r"] {
+        assert_eq!(source(name).0, "synthetic", "{name}");
+    }
+}
+
+/// On every committed face, `model inspect --json` reports FAPU that are the feature points'
+/// distances (ISO/IEC 14496-2: IRISD0 = 3.1.y − 3.3.y, ES0 = 3.5.x − 3.6.x, ENS0 = 3.5.y − 9.15.y,
+/// MNS0 = 9.15.y − 2.2.y, MW0 = 8.3.x − 8.4.x), and each FAPU is that over 1024.
+#[test]
+fn fapu_match_the_feature_points_on_every_face() {
+    for face in ["james", "mediapipe", "synthetic"] {
+        let dir = root().join("assets/faces").join(face);
+        let o = ok(&["model", "inspect", "--json", "--model", dir.to_str().unwrap()]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let at = |p: &str, k: usize| v["feature_points"][p]["at"][k].as_f64().unwrap_or_else(|| panic!("{face}: {p}"));
+        let want = [
+            ("irisd", at("3.1", 1) - at("3.3", 1)),
+            ("es", at("3.5", 0) - at("3.6", 0)),
+            ("ens", at("3.5", 1) - at("9.15", 1)),
+            ("mns", at("9.15", 1) - at("2.2", 1)),
+            ("mw", at("8.3", 0) - at("8.4", 0)),
+        ];
+        for (unit, d) in want {
+            let zero = v["fapu"][format!("{unit}0")].as_f64().unwrap();
+            let one = v["fapu"][unit].as_f64().unwrap();
+            assert!(d > 0.0 && (zero - d).abs() < 1e-4 * d.max(1.0), "{face}: {unit}0 = {zero}, the points give {d}");
+            assert!(
+                (one * 1024.0 - zero).abs() < 1e-4 * zero,
+                "{face}: {unit} = {one}, {unit}0 / 1024 = {}",
+                zero / 1024.0
+            );
+        }
+    }
+}
+
+/// James's PERIs, copied into the mediapipe face, place themselves there by their anchor feature
+/// points: each is reported placed, lands near the same feature on the other texture, and the
+/// fixture draws with them.
+#[test]
+fn peris_place_themselves_on_another_face_by_their_anchors() {
+    let dst = temp_dir("placed");
+    let from = root().join("assets/faces/james");
+    let to = root().join("assets/faces/mediapipe");
+    for f in ["face.json", "mesh.obj", "texture.png"] {
+        std::fs::copy(to.join(f), dst.join(f)).unwrap();
+    }
+    std::fs::create_dir_all(dst.join("peris")).unwrap();
+    let james: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(from.join("face.json")).unwrap()).unwrap();
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dst.join("face.json")).unwrap()).unwrap();
+    for p in james["peris"].as_array().unwrap() {
+        for key in ["front", "side"] {
+            if let Some(path) = p[key].as_str() {
+                std::fs::copy(from.join(path), dst.join(path)).unwrap();
+            }
+        }
+    }
+    manifest["peris"] = james["peris"].clone();
+    std::fs::write(dst.join("face.json"), serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
+    let model = dst.to_str().unwrap();
+    let o = ok(&["model", "inspect", "--json", "--model", model]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let texture = |p: &str| {
+        let t = &v["feature_points"][p]["texture"];
+        [t[0].as_f64().unwrap(), t[1].as_f64().unwrap()]
+    };
+    let eye = {
+        let (a, b) = (texture("3.7"), texture("3.11"));
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+    };
+    let near = [("canthus_l", "3.7"), ("canthus_r", "3.8"), ("dimple_l", "8.3"), ("dimple_r", "8.4")];
+    for p in v["peris"].as_array().unwrap() {
+        let name = p["name"].as_str().unwrap();
+        assert_eq!(p["placed"], true, "{name} was not placed by its anchors");
+        if let Some((_, point)) = near.iter().find(|(n, _)| *n == name) {
+            let r = &p["rect"];
+            let centre = [
+                r["x"].as_f64().unwrap() + r["width"].as_f64().unwrap() / 2.0,
+                r["y"].as_f64().unwrap() + r["height"].as_f64().unwrap() / 2.0,
+            ];
+            let at = texture(point);
+            let d = ((centre[0] - at[0]).powi(2) + (centre[1] - at[1]).powi(2)).sqrt();
+            assert!(d < 1.5 * eye, "{name}: its rectangle's centre {centre:?} is {d:.0} px from {point} at {at:?}");
+        }
+    }
+    let out = temp_dir("placed-render");
+    ok(&["render", &fixture(), "--out", out.to_str().unwrap(), "--size", "96", "--model", model, "--compare"]);
+    std::fs::remove_dir_all(&out).unwrap();
+    std::fs::remove_dir_all(&dst).unwrap();
+}
+
+/// A copy of the synthetic face folder (its texture is a PNG) to write into.
 fn face_copy(name: &str) -> PathBuf {
     let src = root().join("assets/faces/synthetic");
     let dst = temp_dir(name);
@@ -397,5 +508,5 @@ fn the_fixture_draws_on_every_committed_face() {
         assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "{model}");
         std::fs::remove_dir_all(&out).unwrap();
     }
-    assert!(n >= 2, "expected the synthetic and the mediapipe faces, found {n}");
+    assert!(n >= 3, "expected the james, mediapipe and synthetic faces, found {n}");
 }
