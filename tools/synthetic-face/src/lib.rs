@@ -1,7 +1,7 @@
 //! # synthetic-face
 //!
-//! The program behind `assets/faces/synthetic`, facecast's embedded default face until a scanned
-//! head replaces it: a head mesh with a cut mouth, eye openings, eyeballs, teeth, a tongue and a
+//! The program behind `assets/faces/synthetic`, facecast's first default face (the scanned head
+//! `assets/faces/james` is now): a head mesh with a cut mouth, eye openings, eyeballs, teeth, a tongue and a
 //! mouth cavity; a procedurally painted texture; the MPEG-4 feature points, regions and rig; and a
 //! PERI library built with the engine's own builder. [`generate`] returns every file of the folder
 //! (`docs/model-format.md`), the same bytes on every run and every machine: no clock, no platform
@@ -100,7 +100,7 @@ pub fn generate() -> Generated {
         description: "A synthetic head made by a program (tools/synthetic-face): a smooth adult face with a \
                       cut mouth, eye openings over separate eyeballs, teeth, a tongue and a mouth cavity, a \
                       procedurally painted texture and synthetic PERIs (forehead, glabella, crow's feet, \
-                      smile creases). facecast's default face until a scanned head replaces it."
+                      smile creases). facecast's first default face, kept as a test face with eyeballs and painted PERIs."
             .to_string(),
         mesh: "mesh.obj".to_string(),
         texture: "texture.png".to_string(),

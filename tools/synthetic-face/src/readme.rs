@@ -29,12 +29,13 @@ pub fn text(f: &Facts<'_>) -> String {
     };
     let fapu = Fapu::from_feature_points(|p: FeaturePoint| Some(point(&p.to_string()))).expect("FAPU points");
     let k = 1024.0;
-    let _ = writeln!(s, "# `synthetic`: facecast's default face\n");
+    let _ = writeln!(s, "# `synthetic`: a generated head for facecast\n");
     let _ = writeln!(
         s,
         "A synthetic adult head, made entirely by a program: `tools/synthetic-face` writes every file \
          of this folder, the same bytes on every run and every machine (no clock, no platform maths, \
-         no randomness but a fixed hash). It stands in until a scanned head lands. Do not edit the \
+         no randomness but a fixed hash). It was the default face until the scanned head \
+         (`assets/faces/james`) replaced it; it stays as a second test face with eyeballs. Do not edit the \
          files by hand: change the program and run\n\n\
          ```sh\ncargo run -p synthetic-face --release -- assets/faces/synthetic\n```\n\n\
          `cargo test -p synthetic-face` regenerates the folder and fails if any file differs from the \
