@@ -14,14 +14,8 @@ use peri_engine::{Rect, Texture};
 /// texture) within three `sigma` of the rectangle, so that what a warp left uncovered does not pull
 /// the means.
 pub fn match_lighting(neutral: &Texture, expressive: &Texture, covered: &[bool], rect: Rect, sigma: f32) -> Texture {
-    let (tw, th) = (neutral.width() as i64, neutral.height() as i64);
-    let margin = (3.0 * sigma).ceil() as i64;
-    let x0 = (i64::from(rect.x) - margin).max(0);
-    let y0 = (i64::from(rect.y) - margin).max(0);
-    let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
-    let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
-    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
-    let tw_u = tw as usize;
+    let Window { x0, y0, x1, y1, w, h } = Window::around(neutral, rect, sigma);
+    let tw_u = neutral.width() as usize;
     let mask: Vec<f32> = (y0..y1)
         .flat_map(|y| (x0..x1).map(move |x| (y as usize, x as usize)))
         .map(|(y, x)| if covered[y * tw_u + x] { 1.0 } else { 0.0 })
@@ -54,13 +48,7 @@ pub fn match_lighting(neutral: &Texture, expressive: &Texture, covered: &[bool],
 /// never align to the pixel, and their pores and stubble would leave a mottle of dark and light
 /// specks in `E / N` that is no crease. A crease is several pixels wide and survives.
 pub fn soften(image: &Texture, rect: Rect, sigma: f32) -> Texture {
-    let (tw, th) = (image.width() as i64, image.height() as i64);
-    let margin = (3.0 * sigma).ceil() as i64;
-    let x0 = (i64::from(rect.x) - margin).max(0);
-    let y0 = (i64::from(rect.y) - margin).max(0);
-    let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
-    let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
-    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let Window { x0, y0, x1, y1, w, h } = Window::around(image, rect, sigma);
     let planes: Vec<Vec<f32>> = (0..3)
         .map(|c| {
             let mut v = Vec::with_capacity(w * h);
@@ -80,6 +68,28 @@ pub fn soften(image: &Texture, rect: Rect, sigma: f32) -> Texture {
         }
     }
     out
+}
+
+/// The pixels a blur of `rect` reads: the rectangle and three sigma around it, inside the texture.
+struct Window {
+    x0: i64,
+    y0: i64,
+    x1: i64,
+    y1: i64,
+    w: usize,
+    h: usize,
+}
+
+impl Window {
+    fn around(texture: &Texture, rect: Rect, sigma: f32) -> Window {
+        let (tw, th) = (i64::from(texture.width()), i64::from(texture.height()));
+        let margin = (3.0 * sigma).ceil() as i64;
+        let x0 = (i64::from(rect.x) - margin).max(0);
+        let y0 = (i64::from(rect.y) - margin).max(0);
+        let x1 = (i64::from(rect.x + rect.width) + margin).min(tw);
+        let y1 = (i64::from(rect.y + rect.height) + margin).min(th);
+        Window { x0, y0, x1, y1, w: (x1 - x0) as usize, h: (y1 - y0) as usize }
+    }
 }
 
 /// A Gaussian blur of a `w × h` plane, separable, the kernel cut at three sigma and renormalised

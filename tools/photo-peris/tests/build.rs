@@ -54,20 +54,7 @@ fn target() -> Target {
     // The astronaut's landmarks, as if the texture were the 512² photo itself.
     let points = landmarks("astronaut");
     let mut feature_points = BTreeMap::new();
-    for (name, i) in [
-        ("4.1", 285),
-        ("4.2", 55),
-        ("9.15", 2),
-        ("3.7", 263),
-        ("3.11", 362),
-        ("4.5", 276),
-        ("3.8", 33),
-        ("3.12", 133),
-        ("4.6", 46),
-        ("8.3", 291),
-        ("8.4", 61),
-        ("8.1", 0),
-    ] {
+    for (name, i) in FEATURE_POINTS {
         feature_points.insert(FeaturePoint::parse(name).unwrap(), points[i]);
     }
     let views = vec![View { area: Rect::new(0, 0, 512, 512), points }];
