@@ -14,7 +14,7 @@ use crate::face::Face;
 use crate::model::ModelError;
 use crate::peri::compose::{Blend, Composer};
 use crate::render::{Camera, Lighting, Renderer};
-use crate::texture::Texture;
+use crate::texture::{Rect, Texture};
 
 /// How to draw a frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -122,6 +122,17 @@ impl Player {
         f
     }
 
+    /// The face's texture with the PERIs `frame` makes visible composed in (what a viewer that does its
+    /// own geometry needs), and the rectangles that changed since the last call of this or
+    /// [`Player::draw`] with PERIs: only they need sending again.
+    pub fn compose(&mut self, frame: &FapFrame, blend: Blend) -> (&Texture, &[Rect]) {
+        let frame = self.animated_part(frame);
+        self.composer.compose(&self.face.texture, &mut self.composed, &self.peris, &frame, blend);
+        // The renderer's copy follows, so that `draw` stays right after a `compose`.
+        self.with_peris.update_texture(&self.composed, self.composer.changed().iter().copied());
+        (&self.composed, self.composer.changed())
+    }
+
     /// Draws `frame`: deform, compose the PERIs it makes visible (unless `options.peris` is off),
     /// render.
     pub fn draw(&mut self, frame: &FapFrame, options: &DrawOptions) -> Texture {
@@ -130,8 +141,8 @@ impl Player {
         let mesh = &self.face.model.mesh;
         if options.peris && !self.peris.is_empty() {
             self.composer.compose(&self.face.texture, &mut self.composed, &self.peris, &frame, options.blend);
-            // The composer writes only the PERIs' rectangles: only those need decoding again.
-            self.with_peris.update_texture(&self.composed, self.peris.iter().map(|p| p.rect));
+            // Only the rectangles whose PERIs changed need decoding again.
+            self.with_peris.update_texture(&self.composed, self.composer.changed().iter().copied());
             self.with_peris.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
         } else {
             self.plain.render(mesh, &self.positions, &self.camera, &self.lighting, options.size)
@@ -164,6 +175,48 @@ mod tests {
         assert_ne!(p.draw(&frown, &options(true)), p.draw(&frown, &options(false)), "the glabella PERI shows");
         // And goes away again: composition rewrites its rectangles every frame.
         assert_eq!(p.draw(&neutral, &options(true)), p.draw(&neutral, &options(false)));
+    }
+
+    #[test]
+    fn compose_names_the_rectangles_that_changed_and_draw_stays_right() {
+        let mut p = player();
+        let all: Vec<Rect> = p.peris.iter().map(|q| q.rect).collect();
+        let neutral = FapFrame::default();
+        // The first composition may have changed every rectangle; the same frame again, none.
+        assert_eq!(p.compose(&neutral, Blend::Exponent).1, all.as_slice());
+        assert!(p.compose(&neutral, Blend::Exponent).1.is_empty());
+        // A frown: the glabella's rectangle only, and the texture differs from the plain one there only.
+        let mut frown = FapFrame::default();
+        for (fap, v) in [(31, -80), (32, -80), (37, 80), (38, 80)] {
+            frown.set(fap, v);
+        }
+        let glabella = p.peris.iter().find(|q| q.name == "glabella").unwrap().rect;
+        let base = p.face.clone();
+        let base = &base.texture;
+        let (texture, changed) = p.compose(&frown, Blend::Exponent);
+        assert_eq!(changed, [glabella]);
+        for y in 0..base.height() {
+            for x in 0..base.width() {
+                if !glabella.contains(x, y) {
+                    assert_eq!(texture.get(x, y), base.get(x, y), "({x}, {y}) outside the glabella changed");
+                }
+            }
+        }
+        assert_ne!(texture, base);
+        // A smile, then the same smile with the head turned: only the PERIs with a side view change.
+        let mut smile = FapFrame::default();
+        for (fap, v) in [(41, 80), (42, 80), (53, 60), (54, 60), (59, 110), (60, 110)] {
+            smile.set(fap, v);
+        }
+        p.compose(&smile, Blend::Exponent);
+        smile.set(49, 30_000);
+        let sided: Vec<Rect> = p.peris.iter().filter(|q| q.side.is_some()).map(|q| q.rect).collect();
+        assert!(!sided.is_empty());
+        assert_eq!(p.compose(&smile, Blend::Exponent).1, sided.as_slice());
+        // Drawing after composing gives what a fresh player draws.
+        let drawn = p.draw(&frown, &options(true));
+        assert_eq!(drawn, player().draw(&frown, &options(true)));
+        assert_eq!(p.draw(&neutral, &options(true)), player().draw(&neutral, &options(true)));
     }
 
     #[test]

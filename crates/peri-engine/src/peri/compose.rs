@@ -33,6 +33,10 @@ pub struct Composer {
     gain: Vec<f32>,
     table: Vec<f32>,
     side_table: Vec<f32>,
+    /// Each PERI's exponents (front, side) and blend at the last composition.
+    last: Vec<Option<(f32, f32, Blend)>>,
+    /// The rectangles whose pixels the last composition may have changed.
+    changed: Vec<crate::texture::Rect>,
 }
 
 impl Composer {
@@ -45,15 +49,36 @@ impl Composer {
     /// `frame`. `out` must otherwise hold `base` (start from a clone and keep composing into it):
     /// only PERI rectangles are written, inactive ones too, so last frame's wrinkles go away.
     /// PERIs whose rectangle does not fit `base` are skipped.
+    ///
+    /// Afterwards [`Composer::changed`] lists the rectangles of the PERIs whose strength (or blend)
+    /// differs from the previous call's: outside them `out` is as the previous call left it.
     pub fn compose(&mut self, base: &Texture, out: &mut Texture, peris: &[Peri], frame: &FapFrame, blend: Blend) {
         let (w, h) = (base.width(), base.height());
         if (out.width(), out.height()) != (w, h) {
             *out = base.clone();
+            self.last.clear();
         }
+        if self.last.len() != peris.len() {
+            self.last = vec![None; peris.len()];
+        }
+        self.changed.clear();
         if self.gain.len() != w as usize * h as usize {
             self.gain = vec![1.0; w as usize * h as usize];
         }
         let (front_w, side_w) = view_weights(head_yaw(frame));
+        for (peri, last) in peris.iter().zip(&mut self.last) {
+            let s = peri.strength(frame);
+            let now = match &peri.side {
+                Some(_) => (s * front_w, s * side_w, blend),
+                None => (s, 0.0, blend),
+            };
+            // Off is off, whatever the blend.
+            let now = if s == 0.0 { (0.0, 0.0, Blend::Exponent) } else { now };
+            if *last != Some(now) && peri.rect.fits(w, h) {
+                self.changed.push(peri.rect);
+            }
+            *last = Some(now);
+        }
         let fits = |p: &&Peri| p.rect.fits(w, h);
         // Gains: products over every active PERI.
         for peri in peris.iter().filter(fits) {
@@ -122,6 +147,15 @@ impl Composer {
                 self.gain[row..row + r.width as usize].fill(1.0);
             }
         }
+    }
+}
+
+impl Composer {
+    /// The rectangles the last [`Composer::compose`] may have changed: those of the PERIs whose
+    /// strength, head-yaw weights or blend differ from the call before (all of them on the first
+    /// call, or when the texture or the PERI list changed size).
+    pub fn changed(&self) -> &[crate::texture::Rect] {
+        &self.changed
     }
 }
 
