@@ -1,0 +1,33 @@
+//! # facecast-client
+//!
+//! Rust clients of the facecast server (`docs/protocol.md`), used by `facecast send`,
+//! `facecast view` and the end-to-end tests.
+//!
+//! - [`ParticipantClient`]: join a room under a name with its token, send frames (encoded here
+//!   with the codec's stream encoder), raw packets or `.fap` text, and read what the room sends.
+//! - [`ViewerClient`]: watch a room; every stream's packets are decoded into frames.
+//! - [`publish`] and [`view`]: the two jobs the CLI does with them: publish a file's frames paced
+//!   at their rate (optionally looping), and collect one stream's frames.
+//! - [`http`]: the two HTTP calls a client needs (create a room, read a page).
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), facecast_client::ClientError> {
+//! let mut viewer = facecast_client::ViewerClient::connect("http://127.0.0.1:8080", "demo", None).await?;
+//! while let Some(event) = viewer.next_event().await {
+//!     println!("{event:?}");
+//! }
+//! # Ok(()) }
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+mod error;
+pub mod http;
+mod jobs;
+mod session;
+mod url;
+
+pub use error::ClientError;
+pub use jobs::{PublishOptions, PublishReport, ViewOptions, Viewed, publish, view};
+pub use session::{Event, ParticipantClient, StreamInfo, ViewerClient};
+pub use url::ServerUrl;

@@ -1,0 +1,228 @@
+//! What an operator can set: the address to bind, which rooms exist at start, who may connect and
+//! every limit that guards the server against untrusted peers. Read from a JSON file (`--config`);
+//! every field has a default, and unknown fields are refused so that a typo is not silently ignored.
+
+use std::fmt;
+use std::net::SocketAddr;
+use std::path::Path;
+use std::time::Duration;
+
+use serde::Deserialize;
+
+/// The whole configuration.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Where to listen. Loopback by default: serving on a network belongs behind a TLS proxy.
+    pub bind: SocketAddr,
+    /// Whether to open the public room `demo` with three built-in participants.
+    pub demo: bool,
+    /// Browser origins allowed to open WebSockets besides the server's own (`"*"` allows any).
+    /// Requests without an `Origin` header (non-browser clients) are always allowed.
+    pub allowed_origins: Vec<String>,
+    /// When set, `POST /api/rooms` needs `Authorization: Bearer <admin_token>`.
+    pub admin_token: Option<String>,
+    /// The face models participants may choose, by name; the first is the default.
+    pub models: Vec<String>,
+    /// The limits.
+    pub limits: Limits,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            demo: true,
+            allowed_origins: Vec::new(),
+            admin_token: None,
+            models: vec!["default".to_owned()],
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// Every bound the server enforces. Durations are in milliseconds in the file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Open TCP connections, all peers together.
+    pub max_connections: usize,
+    /// Open TCP connections from one IP address.
+    pub max_connections_per_ip: usize,
+    /// Rooms that may exist at once.
+    pub max_rooms: usize,
+    /// Participants (publishers) in one room.
+    pub max_participants_per_room: usize,
+    /// View-only watchers in one room.
+    pub max_viewers_per_room: usize,
+    /// The largest WebSocket message a peer may send; bigger ones close the socket with 1009.
+    pub max_message_bytes: usize,
+    /// Frames per second one stream may publish; frames beyond it are dropped (and counted).
+    pub max_fps: u32,
+    /// Bad frames tolerated within `bad_frame_window_ms`; one more closes the socket with 1008.
+    pub max_bad_frames: u32,
+    /// The window over which bad frames are counted.
+    pub bad_frame_window_ms: u64,
+    /// Data packets one receiver may have queued; beyond it the queue skips to the next key packet.
+    pub receiver_queue_packets: usize,
+    /// Control messages one receiver may have queued; beyond it the receiver is closed as too slow.
+    pub receiver_queue_control: usize,
+    /// A key packet forced for receivers that lost packets comes at most this often per stream.
+    pub key_refresh_min_interval_ms: u64,
+    /// How often the server pings each socket.
+    pub ping_interval_ms: u64,
+    /// A socket from which nothing (not even a pong) arrives for this long is closed.
+    pub idle_timeout_ms: u64,
+    /// How long a new socket has to send its `hello`.
+    pub hello_timeout_ms: u64,
+    /// How long the server waits for the peer's close frame after sending its own.
+    pub close_linger_ms: u64,
+    /// How long graceful shutdown waits for sockets to finish before giving up on them.
+    pub shutdown_grace_ms: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_connections: 10_000,
+            max_connections_per_ip: 256,
+            max_rooms: 1_000,
+            max_participants_per_room: 32,
+            max_viewers_per_room: 10_000,
+            max_message_bytes: 64 * 1024,
+            max_fps: 100,
+            max_bad_frames: 10,
+            bad_frame_window_ms: 10_000,
+            receiver_queue_packets: 512,
+            receiver_queue_control: 256,
+            key_refresh_min_interval_ms: 1_000,
+            ping_interval_ms: 15_000,
+            idle_timeout_ms: 45_000,
+            hello_timeout_ms: 10_000,
+            close_linger_ms: 2_000,
+            shutdown_grace_ms: 5_000,
+        }
+    }
+}
+
+impl Limits {
+    /// `bad_frame_window_ms` as a duration.
+    pub fn bad_frame_window(&self) -> Duration {
+        Duration::from_millis(self.bad_frame_window_ms)
+    }
+    /// `key_refresh_min_interval_ms` as a duration.
+    pub fn key_refresh_min_interval(&self) -> Duration {
+        Duration::from_millis(self.key_refresh_min_interval_ms)
+    }
+    /// `ping_interval_ms` as a duration.
+    pub fn ping_interval(&self) -> Duration {
+        Duration::from_millis(self.ping_interval_ms.max(1))
+    }
+    /// `idle_timeout_ms` as a duration.
+    pub fn idle_timeout(&self) -> Duration {
+        Duration::from_millis(self.idle_timeout_ms.max(1))
+    }
+    /// `hello_timeout_ms` as a duration.
+    pub fn hello_timeout(&self) -> Duration {
+        Duration::from_millis(self.hello_timeout_ms.max(1))
+    }
+    /// `close_linger_ms` as a duration.
+    pub fn close_linger(&self) -> Duration {
+        Duration::from_millis(self.close_linger_ms)
+    }
+    /// `shutdown_grace_ms` as a duration.
+    pub fn shutdown_grace(&self) -> Duration {
+        Duration::from_millis(self.shutdown_grace_ms)
+    }
+}
+
+/// A configuration file that could not be used.
+#[derive(Debug)]
+pub enum ConfigError {
+    /// The file could not be read.
+    Read(std::io::Error),
+    /// The JSON is malformed or names an unknown field (serde's message has line and column).
+    Parse(serde_json::Error),
+    /// A value is out of its allowed range.
+    Invalid {
+        /// The field.
+        field: &'static str,
+        /// What it must be.
+        expected: &'static str,
+    },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigError::Read(e) => write!(f, "cannot read: {e}"),
+            ConfigError::Parse(e) => write!(f, "{e}"),
+            ConfigError::Invalid { field, expected } => write!(f, "'{field}': expected {expected}"),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl Config {
+    /// Reads a JSON configuration file; errors do not name the file (the caller does).
+    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(ConfigError::Read)?;
+        Config::from_json(&text)
+    }
+
+    /// Parses and checks a JSON configuration.
+    pub fn from_json(text: &str) -> Result<Config, ConfigError> {
+        let config: Config = serde_json::from_str(text).map_err(ConfigError::Parse)?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// Checks the values that would make the server useless or unsafe.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        let l = &self.limits;
+        let positive: [(&'static str, usize); 8] = [
+            ("limits.max_connections", l.max_connections),
+            ("limits.max_connections_per_ip", l.max_connections_per_ip),
+            ("limits.max_rooms", l.max_rooms),
+            ("limits.max_participants_per_room", l.max_participants_per_room),
+            ("limits.max_viewers_per_room", l.max_viewers_per_room),
+            ("limits.receiver_queue_packets", l.receiver_queue_packets),
+            ("limits.receiver_queue_control", l.receiver_queue_control),
+            ("limits.max_fps", l.max_fps as usize),
+        ];
+        for (field, value) in positive {
+            if value == 0 {
+                return Err(ConfigError::Invalid { field, expected: "a number above 0" });
+            }
+        }
+        if l.max_message_bytes < 1024 {
+            return Err(ConfigError::Invalid { field: "limits.max_message_bytes", expected: "at least 1024" });
+        }
+        if self.models.is_empty() {
+            return Err(ConfigError::Invalid { field: "models", expected: "at least one model name" });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_file_keeps_the_other_defaults() {
+        let c = Config::from_json(r#"{"demo": false, "limits": {"max_fps": 30}}"#).unwrap();
+        assert!(!c.demo);
+        assert_eq!(c.limits.max_fps, 30);
+        assert_eq!(c.limits.max_message_bytes, Limits::default().max_message_bytes);
+    }
+
+    #[test]
+    fn unknown_fields_and_zero_limits_are_refused() {
+        let e = Config::from_json(r#"{"limits": {"max_fsp": 30}}"#).unwrap_err();
+        assert!(e.to_string().contains("max_fsp"), "{e}");
+        let e = Config::from_json(r#"{"limits": {"max_connections": 0}}"#).unwrap_err();
+        assert_eq!(e.to_string(), "'limits.max_connections': expected a number above 0");
+    }
+}

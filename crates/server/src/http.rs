@@ -1,0 +1,157 @@
+//! The HTTP side: health, metrics, the room API, the placeholder page, and the two WebSocket
+//! upgrades (checked for Origin and room before the upgrade, so a refused browser costs nothing).
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::Router;
+use axum::extract::ws::WebSocketUpgrade;
+use axum::extract::{ConnectInfo, Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use serde::{Deserialize, Serialize};
+
+use crate::protocol::ServerMessage;
+use crate::room::Room;
+use crate::rooms::CreateError;
+use crate::server::{AppState, PeerAddr};
+use crate::ws;
+
+/// The routes.
+pub fn router(state: Arc<AppState>) -> Router {
+    Router::new()
+        .route("/", get(index))
+        .route("/healthz", get(|| async { "ok\n" }))
+        .route("/metrics", get(metrics))
+        .route("/api/rooms", get(list_rooms).post(create_room))
+        .route("/ws/{room}/participant", get(participant_socket))
+        .route("/ws/{room}/view", get(viewer_socket))
+        .with_state(state)
+}
+
+async fn index() -> &'static str {
+    "facecast server\n\nThe browser viewer page comes with a later issue. Until then:\n  GET /api/rooms      the public rooms\n  GET /metrics        Prometheus metrics\n  /ws/{room}/view     watch a room (docs/protocol.md)\n  facecast view --url http://HOST:PORT --room demo\n"
+}
+
+async fn metrics(State(app): State<Arc<AppState>>) -> Response {
+    let text = app.metrics.render(app.rooms.len());
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response()
+}
+
+async fn list_rooms(State(app): State<Arc<AppState>>) -> Response {
+    Json(app.rooms.list_public()).into_response()
+}
+
+/// `POST /api/rooms` body (all optional).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CreateRoom {
+    room: Option<String>,
+    #[serde(default)]
+    private: bool,
+}
+
+/// `POST /api/rooms` answer.
+#[derive(Debug, Serialize)]
+struct CreatedRoomJson {
+    room: String,
+    token: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    view_token: Option<String>,
+}
+
+fn json_error(status: StatusCode, code: &str, message: impl Into<String>) -> Response {
+    let body = ServerMessage::error(code, message).to_json();
+    (status, [(header::CONTENT_TYPE, "application/json")], body).into_response()
+}
+
+async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body: axum::body::Bytes) -> Response {
+    if let Some(admin) = &app.config.admin_token {
+        let offered =
+            headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "));
+        if !offered.is_some_and(|t| crate::auth::Token::from_secret(admin.clone()).matches(t)) {
+            return json_error(StatusCode::UNAUTHORIZED, "bad_token", "creating rooms needs the admin token");
+        }
+    }
+    let request: CreateRoom = if body.iter().all(u8::is_ascii_whitespace) {
+        CreateRoom::default()
+    } else {
+        match serde_json::from_slice(&body) {
+            Ok(r) => r,
+            Err(e) => {
+                return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}"));
+            }
+        }
+    };
+    match app.rooms.create(request.room.as_deref(), request.private) {
+        Ok(created) => {
+            tracing::info!(room = created.room.name(), private = request.private, "room created");
+            let answer = CreatedRoomJson {
+                room: created.room.name().to_owned(),
+                token: created.token.expose().to_owned(),
+                view_token: created.view_token.map(|t| t.expose().to_owned()),
+            };
+            (StatusCode::CREATED, Json(answer)).into_response()
+        }
+        Err(e @ CreateError::BadName(_)) => json_error(StatusCode::BAD_REQUEST, "bad_name", e.to_string()),
+        Err(e @ CreateError::Exists(_)) => json_error(StatusCode::CONFLICT, "room_exists", e.to_string()),
+        Err(e @ CreateError::TooMany(_)) => {
+            json_error(StatusCode::SERVICE_UNAVAILABLE, "too_many_rooms", e.to_string())
+        }
+        Err(e @ CreateError::Random(_)) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()),
+    }
+}
+
+/// The checks before an upgrade: Origin, then the room.
+fn admit(app: &AppState, headers: &HeaderMap, room: &str) -> Result<Arc<Room>, Response> {
+    let origin = headers.get(header::ORIGIN).and_then(|v| v.to_str().ok());
+    let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
+    if !app.origins.allows(origin, host) {
+        return Err(json_error(
+            StatusCode::FORBIDDEN,
+            "bad_origin",
+            format!("origin {} is not allowed to connect", origin.unwrap_or("")),
+        ));
+    }
+    app.rooms
+        .get(room)
+        .ok_or_else(|| json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")))
+}
+
+fn limit_sizes(upgrade: WebSocketUpgrade, app: &AppState) -> WebSocketUpgrade {
+    // tungstenite stops at twice the limit (bounded memory); between the limit and that, the
+    // socket code sees the message and closes with 1009 and a reason.
+    let hard = app.limits.max_message_bytes.saturating_mul(2);
+    upgrade.max_message_size(hard).max_frame_size(hard)
+}
+
+async fn participant_socket(
+    State(app): State<Arc<AppState>>,
+    Path(room): Path<String>,
+    ConnectInfo(peer): ConnectInfo<PeerAddr>,
+    headers: HeaderMap,
+    upgrade: WebSocketUpgrade,
+) -> Response {
+    match admit(&app, &headers, &room) {
+        Ok(room) => limit_sizes(upgrade, &app)
+            .on_upgrade(move |socket| ws::participant::run(socket, app, room, peer.0))
+            .into_response(),
+        Err(refusal) => refusal,
+    }
+}
+
+async fn viewer_socket(
+    State(app): State<Arc<AppState>>,
+    Path(room): Path<String>,
+    ConnectInfo(peer): ConnectInfo<PeerAddr>,
+    headers: HeaderMap,
+    upgrade: WebSocketUpgrade,
+) -> Response {
+    match admit(&app, &headers, &room) {
+        Ok(room) => limit_sizes(upgrade, &app)
+            .on_upgrade(move |socket| ws::viewer::run(socket, app, room, peer.0))
+            .into_response(),
+        Err(refusal) => refusal,
+    }
+}

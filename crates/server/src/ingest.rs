@@ -1,0 +1,276 @@
+//! What a publisher sends, checked before it reaches the room: stream packets decoded with the
+//! publisher's own decoder state, `.fap` text fed to a push parser, FAP values checked against
+//! the FAP table's ranges, the per-stream frame-rate cap and the count of bad messages.
+//! No I/O: the socket code feeds messages in and acts on what comes out.
+
+use std::collections::VecDeque;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+use fap_codec::text::{ParseOptions, TextDecoder, TextError};
+use fap_codec::wire::{WireDecoder, WireError, WireErrorKind};
+use fap_codec::{FapFrame, FrameRate, fap_info};
+
+/// A publisher's message that was refused.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum InputError {
+    /// A binary message that is not a valid packet here.
+    Packet {
+        /// Where: room, participant.
+        at: String,
+        /// The decoding error (packet = the message's index among the publisher's binary messages).
+        error: WireError,
+    },
+    /// `.fap` text that does not parse (after this the text input is closed).
+    Text {
+        /// Where: room, participant.
+        at: String,
+        /// The parser's error, at line:column of the concatenated chunks.
+        error: TextError,
+    },
+    /// A FAP value outside the range the FAP table gives it.
+    OutOfRange {
+        /// Where: room, participant.
+        at: String,
+        /// The frame number.
+        frame: u32,
+        /// The FAP number.
+        fap: u8,
+        /// Its name.
+        name: &'static str,
+        /// The value.
+        value: i32,
+        /// The largest magnitude allowed.
+        limit: i32,
+    },
+}
+
+impl InputError {
+    /// The protocol's error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            InputError::Packet { .. } => "bad_frame",
+            InputError::Text { .. } => "bad_text",
+            InputError::OutOfRange { .. } => "out_of_range",
+        }
+    }
+
+    /// Whether the publisher must send a key packet next.
+    pub fn needs_key(&self) -> bool {
+        matches!(self, InputError::Packet { .. })
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::Packet { at, error } => write!(f, "{at}: message {}: {error}", error.packet),
+            InputError::Text { at, error } => write!(f, "{at}: .fap text line {error}"),
+            InputError::OutOfRange { at, frame, fap, name, value, limit } => {
+                write!(f, "{at}: frame {frame}: FAP{fap} ({name}) = {value} is outside -{limit}..={limit}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// The largest magnitude FAP `n` (3..=68) may take: its FBA intra range times its quantiser step,
+/// what a standard decoder can represent.
+pub fn fap_limit(n: u8) -> Option<i32> {
+    let info = fap_info(n)?;
+    (n >= 3).then(|| i32::from(info.i_range) * i32::from(info.quant_step))
+}
+
+fn check_ranges(at: &str, frame: &FapFrame) -> Result<(), InputError> {
+    for n in frame.mask.iter().filter(|&n| n >= 3) {
+        let value = frame.values[usize::from(n) - 1];
+        let limit = fap_limit(n).unwrap_or(0);
+        if value.unsigned_abs() > limit.unsigned_abs() {
+            let name = fap_info(n).map_or("?", |i| i.name);
+            return Err(InputError::OutOfRange { at: at.to_owned(), frame: frame.number, fap: n, name, value, limit });
+        }
+    }
+    Ok(())
+}
+
+/// A publisher's decoders and counters.
+#[derive(Debug)]
+pub struct Ingest {
+    at: String,
+    wire: WireDecoder,
+    packets: u64,
+    text: Option<TextDecoder>,
+    rate: RateCap,
+    bad: BadMessages,
+}
+
+impl Ingest {
+    /// For the participant `name` of room `room`.
+    pub fn new(room: &str, name: &str, max_fps: u32, max_bad: u32, bad_window: Duration) -> Self {
+        Ingest {
+            at: format!("room {room}, stream {name}"),
+            wire: WireDecoder::new(),
+            packets: 0,
+            text: None,
+            rate: RateCap::new(max_fps),
+            bad: BadMessages::new(max_bad, bad_window),
+        }
+    }
+
+    /// Decodes a binary message into its frame (and the rate its key packet gave).
+    pub fn packet(&mut self, packet: &[u8]) -> Result<(FapFrame, FrameRate), InputError> {
+        let index = self.packets;
+        self.packets += 1;
+        let decoded = self.wire.decode(packet);
+        let error = |kind: WireErrorKind| InputError::Packet {
+            at: self.at.clone(),
+            error: WireError { packet: index, offset: 0, kind },
+        };
+        let frame = decoded.map_err(error)?;
+        let fps = self.wire.fps().unwrap_or(FrameRate::per_second(25));
+        check_ranges(&self.at, &frame)?;
+        Ok((frame, fps))
+    }
+
+    /// Feeds a chunk of `.fap` text; returns the frames it completed, and the first error (after
+    /// which the text input refuses everything).
+    pub fn text(&mut self, chunk: &str) -> (Vec<(FapFrame, FrameRate)>, Option<InputError>) {
+        let decoder = self.text.get_or_insert_with(|| TextDecoder::new(ParseOptions::default()));
+        let fed = decoder.feed(chunk.as_bytes());
+        let fps = decoder.header().map(|h| h.fps).unwrap_or(FrameRate::per_second(25));
+        let mut frames = Vec::new();
+        let mut first_error = fed.err().map(|error| InputError::Text { at: self.at.clone(), error });
+        while let Some(frame) = decoder.next_frame() {
+            match check_ranges(&self.at, &frame) {
+                Ok(()) => frames.push((frame, fps)),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        (frames, first_error)
+    }
+
+    /// Whether a frame may go out now under the stream's frame-rate cap.
+    pub fn admit(&mut self, now: Instant) -> bool {
+        self.rate.admit(now)
+    }
+
+    /// Counts a bad message; `true` when the publisher has now sent too many.
+    pub fn count_bad(&mut self, now: Instant) -> bool {
+        self.bad.record(now)
+    }
+}
+
+/// A token bucket: `max_fps` frames a second, with a burst of half a second's worth (at least 2),
+/// so that jitter in the publisher's network does not cost frames.
+#[derive(Debug)]
+struct RateCap {
+    rate: f64,
+    burst: f64,
+    tokens: f64,
+    last: Option<Instant>,
+}
+
+impl RateCap {
+    fn new(max_fps: u32) -> Self {
+        let rate = f64::from(max_fps.max(1));
+        let burst = (rate / 2.0).max(2.0);
+        RateCap { rate, burst, tokens: burst, last: None }
+    }
+
+    fn admit(&mut self, now: Instant) -> bool {
+        if let Some(last) = self.last {
+            let elapsed = now.saturating_duration_since(last).as_secs_f64();
+            self.tokens = (self.tokens + elapsed * self.rate).min(self.burst);
+        }
+        self.last = Some(now);
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// Bad messages within a sliding window.
+#[derive(Debug)]
+struct BadMessages {
+    max: usize,
+    window: Duration,
+    times: VecDeque<Instant>,
+}
+
+impl BadMessages {
+    fn new(max: u32, window: Duration) -> Self {
+        BadMessages { max: max as usize, window, times: VecDeque::new() }
+    }
+
+    fn record(&mut self, now: Instant) -> bool {
+        while self.times.front().is_some_and(|&t| now.saturating_duration_since(t) > self.window) {
+            self.times.pop_front();
+        }
+        self.times.push_back(now);
+        self.times.len() > self.max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fap_codec::wire::{WireEncoder, WireOptions};
+
+    #[test]
+    fn packets_decode_and_out_of_range_values_are_named() {
+        let mut ingest = Ingest::new("demo", "ada", 25, 3, Duration::from_secs(10));
+        let mut enc = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap();
+        let mut f = FapFrame::default();
+        f.set(3, 120);
+        let (got, fps) = ingest.packet(&enc.encode(&f).unwrap()).unwrap();
+        assert_eq!((got, fps), (f, FrameRate::per_second(25)));
+        f.number = 1;
+        f.set(3, 5000);
+        let e = ingest.packet(&enc.encode(&f).unwrap()).unwrap_err();
+        assert_eq!(e.to_string(), "room demo, stream ada: frame 1: FAP3 (open_jaw) = 5000 is outside -4320..=4320");
+        let e = ingest.packet(&[0; 16 * 1024 + 1]).unwrap_err();
+        assert_eq!(e.code(), "bad_frame");
+        assert!(e.needs_key());
+        assert_eq!(
+            e.to_string(),
+            "room demo, stream ada: message 2: byte 0 (packet 2): expected a packet of at most 16384 bytes, found 16385"
+        );
+        f.number = 2;
+        let mut fresh = Ingest::new("demo", "ada", 25, 3, Duration::from_secs(10));
+        let delta = enc.encode(&f).unwrap();
+        assert_eq!(fresh.packet(&delta).unwrap_err().code(), "bad_frame", "a delta before any key packet");
+    }
+
+    #[test]
+    fn text_chunks_split_anywhere() {
+        let src = "2.1 t 25 2\n0 0 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n0 120\n0 0 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n1 9999\n";
+        let mut ingest = Ingest::new("demo", "ada", 25, 3, Duration::from_secs(10));
+        let (a, e) = ingest.text(&src[..30]);
+        assert!(a.is_empty() && e.is_none());
+        let (b, e) = ingest.text(&src[30..]);
+        assert_eq!(b.len(), 1);
+        assert_eq!(b[0].0.get(3), Some(120));
+        assert_eq!(e.map(|e| e.code()), Some("out_of_range"));
+    }
+
+    #[test]
+    fn rate_cap_and_bad_message_window() {
+        let t0 = Instant::now();
+        let mut cap = RateCap::new(10);
+        let admitted = (0..20).filter(|_| cap.admit(t0)).count();
+        assert_eq!(admitted, 5, "a burst of half a second");
+        assert!(cap.admit(t0 + Duration::from_millis(100)));
+        assert!(!cap.admit(t0 + Duration::from_millis(100)));
+        let mut bad = BadMessages::new(2, Duration::from_secs(1));
+        assert!(!bad.record(t0));
+        assert!(!bad.record(t0));
+        assert!(bad.record(t0));
+        assert!(!bad.record(t0 + Duration::from_secs(5)));
+    }
+}

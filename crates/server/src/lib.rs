@@ -1,0 +1,51 @@
+//! # facecast-server
+//!
+//! The meeting server: rooms in which participants publish their face as a FAP stream and receive
+//! everyone else's, watched by any number of view-only viewers, over WebSocket (axum on tokio).
+//! The protocol is `docs/protocol.md`; the stream packets are those of `docs/wire-format.md`.
+//!
+//! ```no_run
+//! # async fn serve() -> Result<(), Box<dyn std::error::Error>> {
+//! let server = facecast_server::Server::bind(facecast_server::Config::default()).await?;
+//! println!("http://{}/", server.local_addr());
+//! server.run(async { let _ = tokio::signal::ctrl_c().await; }).await?;
+//! # Ok(()) }
+//! ```
+//!
+//! # Layout
+//! - [`config`]: [`Config`] and [`Limits`], everything an operator sets, read from JSON.
+//! - [`server`]: [`Server`]: bind, the accept loop with its total and per-IP connection caps, run
+//!   until a signal, and wait for the sockets at shutdown.
+//! - [`shutdown`]: the shutdown signal every task listens to, and the count of tasks still alive.
+//! - [`http`]: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/`, and the WebSocket upgrades.
+//! - [`ws`]: socket sessions: the shared session loop, and one file each for `participant` and `viewer`.
+//! - [`protocol`]: the control messages (JSON) and data frames (stream tag + packet); no I/O.
+//! - [`ingest`]: a publisher's input checked: packets decoded, `.fap` text parsed, FAP ranges, the
+//!   frame-rate cap, the bad-message count; no I/O.
+//! - [`rooms`]: the registry of rooms and their names; [`room`]: one room's streams and receivers,
+//!   the shared encoded bytes, late joiners' key packets.
+//! - [`receiver`]: one receiver's bounded queue, which skips to the next key packet on overflow.
+//! - [`auth`]: tokens compared in constant time, the Origin allow-list.
+//! - [`metrics`]: the counters and their Prometheus text.
+//! - [`demo`]: the `demo` room and its three built-in participants.
+//!
+//! **Invariant:** only this crate knows sockets; the codec below it knows no tokio.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod auth;
+pub mod config;
+pub mod demo;
+pub mod http;
+pub mod ingest;
+pub mod metrics;
+pub mod protocol;
+pub mod receiver;
+pub mod room;
+pub mod rooms;
+pub mod server;
+pub mod shutdown;
+pub mod ws;
+
+pub use config::{Config, ConfigError, Limits};
+pub use server::{Server, StartError};

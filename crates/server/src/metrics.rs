@@ -1,0 +1,77 @@
+//! Counters every part of the server bumps, and their Prometheus text form for `GET /metrics`.
+
+use std::fmt::Write;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The server's counters and gauges. Relaxed atomics: each number is exact, their mutual
+/// consistency at one instant is not promised.
+#[derive(Debug, Default)]
+pub struct Metrics {
+    /// TCP connections accepted since start.
+    pub connections_accepted: AtomicU64,
+    /// TCP connections refused by the total or per-IP cap.
+    pub connections_refused: AtomicU64,
+    /// TCP connections open now.
+    pub connections_open: AtomicU64,
+    /// Participant sockets open now.
+    pub participants: AtomicU64,
+    /// Viewer sockets open now.
+    pub viewers: AtomicU64,
+    /// Frames publishers sent that decoded.
+    pub frames_received: AtomicU64,
+    /// Frames relayed (encoded once, put into every receiver's queue).
+    pub frames_published: AtomicU64,
+    /// Messages refused as bad (undecodable, out of range, out of order).
+    pub bad_frames: AtomicU64,
+    /// Frames dropped by the per-stream frame-rate cap.
+    pub rate_limited_frames: AtomicU64,
+    /// Data messages written to sockets.
+    pub packets_sent: AtomicU64,
+    /// Bytes of data messages written to sockets.
+    pub bytes_sent: AtomicU64,
+    /// Data packets receivers skipped because their queue overflowed.
+    pub packets_dropped: AtomicU64,
+    /// The longest any receiver's data queue has been.
+    pub receiver_queue_high_water: AtomicU64,
+    /// Sockets closed for sending too much, too badly or too slowly reading.
+    pub sockets_closed_by_policy: AtomicU64,
+}
+
+/// Adds 1.
+pub(crate) fn inc(counter: &AtomicU64) {
+    counter.fetch_add(1, Ordering::Relaxed);
+}
+
+/// Subtracts 1.
+pub(crate) fn dec(counter: &AtomicU64) {
+    counter.fetch_sub(1, Ordering::Relaxed);
+}
+
+impl Metrics {
+    /// The Prometheus text exposition, with `rooms` (a gauge the registry knows) added.
+    pub fn render(&self, rooms: usize) -> String {
+        let rows: [(&str, &str, &str, &AtomicU64); 14] = [
+            ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
+            ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
+            ("connections_open", "gauge", "TCP connections open", &self.connections_open),
+            ("participants", "gauge", "participant sockets open", &self.participants),
+            ("viewers", "gauge", "viewer sockets open", &self.viewers),
+            ("frames_received_total", "counter", "frames publishers sent that decoded", &self.frames_received),
+            ("frames_published_total", "counter", "frames relayed to receivers", &self.frames_published),
+            ("bad_frames_total", "counter", "publisher messages refused", &self.bad_frames),
+            ("rate_limited_frames_total", "counter", "frames over the fps cap", &self.rate_limited_frames),
+            ("packets_sent_total", "counter", "data messages written to sockets", &self.packets_sent),
+            ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
+            ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
+            ("receiver_queue_high_water", "gauge", "longest receiver data queue seen", &self.receiver_queue_high_water),
+            ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
+        ];
+        let mut out = String::new();
+        for (name, kind, help, value) in rows {
+            let _ = writeln!(out, "# HELP facecast_{name} {help}.\n# TYPE facecast_{name} {kind}");
+            let _ = writeln!(out, "facecast_{name} {}", value.load(Ordering::Relaxed));
+        }
+        let _ = writeln!(out, "# HELP facecast_rooms Rooms open.\n# TYPE facecast_rooms gauge\nfacecast_rooms {rooms}");
+        out
+    }
+}

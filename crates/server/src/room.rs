@@ -1,0 +1,594 @@
+//! A room: its participants' streams and everyone who receives them.
+//!
+//! Each stream is encoded once, by the server, into shared `Bytes` (stream tag + packet) that go
+//! into every receiver's queue by reference count. The server re-encodes what a publisher sends
+//! (after decoding it to check it) rather than forwarding the publisher's bytes, so that it owns
+//! the key-packet schedule: a late joiner gets at once a key packet made from the stream's current
+//! state, and the stream's next packet is a key packet for everyone, from which the joiner follows
+//! the shared deltas. Frames a publisher sent too fast or badly never reach the encoder, so they
+//! cannot break anybody's delta chain.
+//!
+//! One lock per room guards its streams and receivers; it is held to encode one frame and push
+//! it into every queue, never across an `.await`. Receivers are kept apart from sockets: anything
+//! with a [`ReceiverQueue`] can be one (a recorder, a renderer in a later issue).
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use bytes::Bytes;
+use fap_codec::wire::{WireEncodeError, WireEncoder, WireOptions};
+use fap_codec::{FapFrame, FrameRate};
+
+use crate::auth::Token;
+use crate::config::Limits;
+use crate::metrics::{self, Metrics};
+use crate::protocol::{ServerMessage, StreamId, StreamInfo, data_frame};
+use crate::receiver::{Pushed, ReceiverQueue};
+
+/// How a viewer wants its faces. Only `Fap` exists yet; `Texture` and `Frame` (rendered by the
+/// server, once per stream and setting) are the next issue's, and will be fed from the same
+/// decoded frames that [`Stream`] keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ViewMode {
+    /// The stream's packets, shared bytes; the viewer renders.
+    Fap,
+}
+
+impl ViewMode {
+    /// The mode a hello names (`None`: `fap`).
+    pub fn parse(name: Option<&str>) -> Option<ViewMode> {
+        match name.unwrap_or("fap") {
+            "fap" => Some(ViewMode::Fap),
+            _ => None,
+        }
+    }
+}
+
+/// Why someone could not join a room.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum JoinError {
+    /// Another participant of the room has this name.
+    NameTaken {
+        /// The room.
+        room: String,
+        /// The name.
+        name: String,
+    },
+    /// The room has its most participants or viewers.
+    Full {
+        /// The room.
+        room: String,
+        /// The limit reached.
+        limit: usize,
+        /// `participants` or `viewers`.
+        what: &'static str,
+    },
+}
+
+impl fmt::Display for JoinError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            JoinError::NameTaken { room, name } => {
+                write!(f, "room {room}: a participant named '{name}' is already publishing; choose another name")
+            }
+            JoinError::Full { room, limit, what } => write!(f, "room {room}: full ({limit} {what})"),
+        }
+    }
+}
+
+impl std::error::Error for JoinError {}
+
+/// Why a frame was not published.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PublishError {
+    /// The room.
+    pub room: String,
+    /// The participant.
+    pub name: String,
+    /// What the encoder refused.
+    pub cause: WireEncodeError,
+}
+
+impl fmt::Display for PublishError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "room {}, stream {}: {}", self.room, self.name, self.cause)
+    }
+}
+
+impl std::error::Error for PublishError {}
+
+/// One published face stream.
+#[derive(Debug)]
+struct Stream {
+    info: StreamInfo,
+    encoder: Option<WireEncoder>,
+    fps: Option<FrameRate>,
+    packet: Vec<u8>,
+    /// The last frame relayed, to make a late joiner's key packet from.
+    last_frame: Option<FapFrame>,
+    /// That key packet, once made (shared by every joiner until the next frame).
+    joiner_key: Option<(u32, Bytes)>,
+    /// When a key packet was last forced for receivers that lost packets.
+    last_forced_key: Option<Instant>,
+}
+
+impl Stream {
+    fn joiner_key(&mut self) -> Option<Bytes> {
+        let frame = self.last_frame?;
+        if let Some((number, bytes)) = &self.joiner_key
+            && *number == frame.number
+        {
+            return Some(bytes.clone());
+        }
+        let fps = self.fps?;
+        // A fresh encoder's first packet is a key packet; the frame was encoded once already.
+        let packet = WireEncoder::new(fps, WireOptions::default()).and_then(|mut e| e.encode(&frame)).ok()?;
+        let bytes = data_frame(self.info.stream, &packet);
+        self.joiner_key = Some((frame.number, bytes.clone()));
+        Some(bytes)
+    }
+
+    fn force_key(&mut self) {
+        if let Some(e) = &mut self.encoder {
+            e.request_key();
+        }
+    }
+}
+
+#[derive(Debug)]
+struct ReceiverEntry {
+    queue: Arc<ReceiverQueue>,
+    /// A participant does not receive its own stream.
+    own: Option<StreamId>,
+    is_viewer: bool,
+}
+
+#[derive(Debug, Default)]
+struct RoomState {
+    next_stream: StreamId,
+    next_receiver: u64,
+    streams: BTreeMap<StreamId, Stream>,
+    receivers: BTreeMap<u64, ReceiverEntry>,
+    viewers: usize,
+}
+
+impl RoomState {
+    fn broadcast_control(&self, message: &ServerMessage, except: Option<u64>) {
+        let bytes = message.to_json();
+        for (id, r) in &self.receivers {
+            if Some(*id) != except {
+                r.queue.push_control(bytes.clone());
+            }
+        }
+    }
+}
+
+/// A room. Shared as `Arc<Room>` by the registry, its sockets and its built-in participants.
+#[derive(Debug)]
+pub struct Room {
+    name: String,
+    join_token: Token,
+    view_token: Option<Token>,
+    limits: Arc<Limits>,
+    metrics: Arc<Metrics>,
+    state: Mutex<RoomState>,
+}
+
+/// A room as `GET /api/rooms` lists it.
+#[derive(Clone, Debug, serde::Serialize, PartialEq, Eq)]
+pub struct RoomSummary {
+    /// The room's name.
+    pub room: String,
+    /// Whether viewers need a token.
+    pub private: bool,
+    /// Its participants' streams.
+    pub streams: Vec<StreamInfo>,
+    /// How many view-only watchers it has.
+    pub viewers: usize,
+}
+
+impl Room {
+    /// A room. `view_token` makes it private: viewers must present it.
+    pub fn new(
+        name: String,
+        join_token: Token,
+        view_token: Option<Token>,
+        limits: Arc<Limits>,
+        metrics: Arc<Metrics>,
+    ) -> Self {
+        Room {
+            name,
+            join_token,
+            view_token,
+            limits,
+            metrics,
+            state: Mutex::new(RoomState { next_stream: 1, ..RoomState::default() }),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, RoomState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The room's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Whether `offered` is the join token.
+    pub fn check_join_token(&self, offered: Option<&str>) -> bool {
+        offered.is_some_and(|t| self.join_token.matches(t))
+    }
+
+    /// Whether `offered` lets a viewer in: any offer for a public room, the view token (or the
+    /// join token) for a private one.
+    pub fn check_view_token(&self, offered: Option<&str>) -> bool {
+        match &self.view_token {
+            None => true,
+            Some(view) => offered.is_some_and(|t| view.matches(t) || self.join_token.matches(t)),
+        }
+    }
+
+    /// Whether viewers need a token.
+    pub fn is_private(&self) -> bool {
+        self.view_token.is_some()
+    }
+
+    /// The room for listing.
+    pub fn summary(&self) -> RoomSummary {
+        let s = self.lock();
+        RoomSummary {
+            room: self.name.clone(),
+            private: self.view_token.is_some(),
+            streams: s.streams.values().map(|st| st.info.clone()).collect(),
+            viewers: s.viewers,
+        }
+    }
+
+    /// Whether nobody is in the room.
+    pub fn is_empty(&self) -> bool {
+        let s = self.lock();
+        s.streams.is_empty() && s.receivers.is_empty()
+    }
+
+    fn new_queue(&self) -> Arc<ReceiverQueue> {
+        Arc::new(ReceiverQueue::new(self.limits.receiver_queue_packets, self.limits.receiver_queue_control))
+    }
+
+    /// Adds a receiver: queues the room message, then a key packet of every stream now, and
+    /// makes every stream's next packet a key packet the receiver will follow on from.
+    fn add_receiver(
+        &self,
+        s: &mut RoomState,
+        queue: &Arc<ReceiverQueue>,
+        own: Option<StreamId>,
+        is_viewer: bool,
+    ) -> u64 {
+        let streams: Vec<StreamInfo> =
+            s.streams.values().filter(|st| Some(st.info.stream) != own).map(|st| st.info.clone()).collect();
+        let viewers = s.viewers + usize::from(is_viewer);
+        queue.push_control(ServerMessage::Room { room: self.name.clone(), you: own, streams, viewers }.to_json());
+        for stream in s.streams.values_mut() {
+            if Some(stream.info.stream) == own {
+                continue;
+            }
+            if let Some(key) = stream.joiner_key() {
+                queue.push_data(stream.info.stream, key, true);
+                queue.await_key(stream.info.stream);
+                stream.force_key();
+            }
+        }
+        let id = s.next_receiver;
+        s.next_receiver += 1;
+        s.receivers.insert(id, ReceiverEntry { queue: queue.clone(), own, is_viewer });
+        if is_viewer {
+            s.viewers += 1;
+        }
+        id
+    }
+
+    /// Joins as a participant: a stream under `name` for the face model `model`, and a receiver of
+    /// every other stream. The others are told.
+    pub fn join_participant(self: &Arc<Self>, name: &str, model: &str) -> Result<Participant, JoinError> {
+        let mut s = self.lock();
+        if s.streams.values().any(|st| st.info.name == name) {
+            return Err(JoinError::NameTaken { room: self.name.clone(), name: name.to_owned() });
+        }
+        if s.streams.len() >= self.limits.max_participants_per_room {
+            return Err(JoinError::Full {
+                room: self.name.clone(),
+                limit: self.limits.max_participants_per_room,
+                what: "participants",
+            });
+        }
+        let id = s.next_stream;
+        s.next_stream += 1;
+        let info = StreamInfo { stream: id, name: name.to_owned(), model: model.to_owned() };
+        s.broadcast_control(&ServerMessage::Joined(info.clone()), None);
+        s.streams.insert(
+            id,
+            Stream {
+                info,
+                encoder: None,
+                fps: None,
+                packet: Vec::new(),
+                last_frame: None,
+                joiner_key: None,
+                last_forced_key: None,
+            },
+        );
+        let queue = self.new_queue();
+        let receiver = self.add_receiver(&mut s, &queue, Some(id), false);
+        Ok(Participant {
+            publisher: Publisher { room: self.clone(), stream: id, name: name.to_owned() },
+            receiver: Receiver { room: self.clone(), id: receiver, queue },
+        })
+    }
+
+    /// Joins as a view-only watcher.
+    pub fn join_viewer(self: &Arc<Self>, mode: ViewMode) -> Result<Receiver, JoinError> {
+        let ViewMode::Fap = mode;
+        let mut s = self.lock();
+        if s.viewers >= self.limits.max_viewers_per_room {
+            return Err(JoinError::Full {
+                room: self.name.clone(),
+                limit: self.limits.max_viewers_per_room,
+                what: "viewers",
+            });
+        }
+        let queue = self.new_queue();
+        let id = self.add_receiver(&mut s, &queue, None, true);
+        Ok(Receiver { room: self.clone(), id, queue })
+    }
+
+    fn publish(&self, stream_id: StreamId, name: &str, frame: &FapFrame, fps: FrameRate) -> Result<(), PublishError> {
+        let mut guard = self.lock();
+        let s = &mut *guard;
+        let error = |cause| PublishError { room: self.name.clone(), name: name.to_owned(), cause };
+        let Some(stream) = s.streams.get_mut(&stream_id) else { return Ok(()) };
+        if stream.fps != Some(fps) || stream.encoder.is_none() {
+            // A new rate starts a new encoder, whose first packet is a key packet.
+            let mut encoder = WireEncoder::new(fps, WireOptions::default()).map_err(error)?;
+            if let Some(last) = &stream.last_frame {
+                // Keep the order check across the switch: encode nothing, but refuse going back.
+                if frame.number <= last.number {
+                    return Err(error(WireEncodeError::SequenceOrder { previous: last.number, number: frame.number }));
+                }
+            }
+            encoder.request_key();
+            stream.encoder = Some(encoder);
+            stream.fps = Some(fps);
+        }
+        let encoder = stream.encoder.as_mut().expect("set above");
+        encoder.encode_into(frame, &mut stream.packet).map_err(error)?;
+        let key = fap_codec::wire::is_key_packet(&stream.packet);
+        let bytes = data_frame(stream_id, &stream.packet);
+        stream.last_frame = Some(*frame);
+        let mut overflowed = false;
+        for r in s.receivers.values() {
+            if r.own != Some(stream_id) && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed {
+                overflowed = true;
+                metrics::inc(&self.metrics.packets_dropped);
+            }
+        }
+        metrics::inc(&self.metrics.frames_published);
+        if overflowed {
+            // Every stream may have lost packets in that queue; refresh each, but not too often.
+            let now = Instant::now();
+            let gap = self.limits.key_refresh_min_interval();
+            for st in s.streams.values_mut() {
+                if st.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
+                    st.last_forced_key = Some(now);
+                    st.force_key();
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn leave_participant(&self, stream_id: StreamId) {
+        let mut s = self.lock();
+        if let Some(stream) = s.streams.remove(&stream_id) {
+            let left = ServerMessage::Left { stream: stream_id, name: stream.info.name };
+            s.broadcast_control(&left, None);
+            for r in s.receivers.values() {
+                r.queue.forget_stream(stream_id);
+            }
+        }
+    }
+
+    fn remove_receiver(&self, id: u64) {
+        let mut s = self.lock();
+        if let Some(r) = s.receivers.remove(&id)
+            && r.is_viewer
+        {
+            s.viewers -= 1;
+        }
+    }
+
+    /// Closes every receiver with this code (server shutdown).
+    pub fn close_all(&self, code: u16, reason: &str) {
+        for r in self.lock().receivers.values() {
+            r.queue.close(code, reason);
+        }
+    }
+
+    /// The largest data queue any receiver has had, and the packets all receivers skipped.
+    pub fn queue_stats(&self) -> (usize, u64) {
+        let s = self.lock();
+        s.receivers.values().fold((0, 0), |(hw, d), r| (hw.max(r.queue.high_water()), d + r.queue.dropped()))
+    }
+}
+
+/// A participant's two halves.
+#[derive(Debug)]
+pub struct Participant {
+    /// Its stream.
+    pub publisher: Publisher,
+    /// Its view of the others.
+    pub receiver: Receiver,
+}
+
+/// The right to publish one stream. Dropping it ends the stream and tells the room.
+#[derive(Debug)]
+pub struct Publisher {
+    room: Arc<Room>,
+    stream: StreamId,
+    name: String,
+}
+
+impl Publisher {
+    /// Encodes `frame` once and queues it for every receiver. Never waits for a receiver.
+    pub fn publish(&self, frame: &FapFrame, fps: FrameRate) -> Result<(), PublishError> {
+        self.room.publish(self.stream, &self.name, frame, fps)
+    }
+
+    /// The stream's tag.
+    pub fn stream(&self) -> StreamId {
+        self.stream
+    }
+
+    /// The participant's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The room.
+    pub fn room(&self) -> &Arc<Room> {
+        &self.room
+    }
+}
+
+impl Drop for Publisher {
+    fn drop(&mut self) {
+        self.room.leave_participant(self.stream);
+    }
+}
+
+/// A place in a room's fan-out. Dropping it leaves.
+#[derive(Debug)]
+pub struct Receiver {
+    room: Arc<Room>,
+    id: u64,
+    queue: Arc<ReceiverQueue>,
+}
+
+impl Receiver {
+    /// Its queue.
+    pub fn queue(&self) -> &Arc<ReceiverQueue> {
+        &self.queue
+    }
+}
+
+impl Drop for Receiver {
+    fn drop(&mut self) {
+        self.room.remove_receiver(self.id);
+    }
+}
+
+/// How long a stream at `fps` waits between frames.
+pub fn frame_interval(fps: FrameRate) -> Duration {
+    let num = u64::from(fps.numerator.max(1));
+    Duration::from_micros(u64::from(fps.denominator) * 1_000_000 / num)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::receiver::Outgoing;
+    use fap_codec::wire::WireDecoder;
+
+    fn room_with_queues(receiver_queue_packets: usize) -> Arc<Room> {
+        let limits = Limits { receiver_queue_packets, key_refresh_min_interval_ms: 0, ..Limits::default() };
+        Arc::new(Room::new("r".into(), Token::from_secret("j"), None, Arc::new(limits), Arc::default()))
+    }
+
+    fn room() -> Arc<Room> {
+        room_with_queues(16)
+    }
+
+    fn frame(n: u32, jaw: i32) -> FapFrame {
+        let mut f = FapFrame { number: n, time_us: u64::from(n) * 40_000, ..FapFrame::default() };
+        f.set(3, jaw);
+        f.set(6, -jaw / 2);
+        f
+    }
+
+    async fn take(q: &ReceiverQueue) -> Vec<Outgoing> {
+        let mut out = Vec::new();
+        let waited = tokio::time::timeout(Duration::from_secs(5), q.next_batch(&mut out, 1000)).await;
+        waited.expect("something queued").unwrap();
+        out
+    }
+
+    fn decode_all(items: &[Outgoing], dec: &mut WireDecoder) -> Vec<FapFrame> {
+        items
+            .iter()
+            .filter_map(|i| match i {
+                Outgoing::Data(b) => Some(dec.decode(crate::protocol::split_data_frame(b).unwrap().1).unwrap()),
+                Outgoing::Control(_) => None,
+            })
+            .collect()
+    }
+
+    #[tokio::test]
+    async fn a_late_joiner_starts_from_the_current_state_and_follows_on() {
+        let room = room();
+        let fps = FrameRate::per_second(25);
+        let ada = room.join_participant("ada", "default").unwrap();
+        let early = room.join_viewer(ViewMode::Fap).unwrap();
+        for n in 0..3 {
+            ada.publisher.publish(&frame(n, 100 + n as i32), fps).unwrap();
+        }
+        let late = room.join_viewer(ViewMode::Fap).unwrap();
+        for n in 3..5 {
+            ada.publisher.publish(&frame(n, 100 + n as i32), fps).unwrap();
+        }
+        let mut dec = WireDecoder::new();
+        let early_frames = decode_all(&take(early.queue()).await, &mut dec);
+        assert_eq!(early_frames, (0..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
+        let items = take(late.queue()).await;
+        let Outgoing::Data(first) = &items[1] else { panic!("room message, then data: {items:?}") };
+        assert!(fap_codec::wire::is_key_packet(crate::protocol::split_data_frame(first).unwrap().1));
+        let late_frames = decode_all(&items, &mut WireDecoder::new());
+        assert_eq!(late_frames, (2..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
+    }
+
+    #[tokio::test]
+    async fn names_are_unique_and_free_again_after_leaving() {
+        let room = room();
+        let ada = room.join_participant("ada", "default").unwrap();
+        let ben = room.join_participant("ben", "default").unwrap();
+        assert!(matches!(room.join_participant("ada", "default"), Err(JoinError::NameTaken { .. })));
+        let ada_stream = ada.publisher.stream();
+        drop(ada);
+        let told = take(ben.receiver.queue()).await;
+        let left = ServerMessage::Left { stream: ada_stream, name: "ada".into() }.to_json();
+        assert_eq!(told.last(), Some(&Outgoing::Control(left)));
+        let again = room.join_participant("ada", "default").unwrap();
+        assert_ne!(again.publisher.stream(), ada_stream, "stream ids are not reused");
+    }
+
+    #[tokio::test]
+    async fn a_slow_receiver_overflows_alone_and_recovers_at_a_forced_key() {
+        let room = room_with_queues(4);
+        let fps = FrameRate::per_second(25);
+        let ada = room.join_participant("ada", "default").unwrap();
+        let slow = room.join_viewer(ViewMode::Fap).unwrap();
+        let fast = room.join_viewer(ViewMode::Fap).unwrap();
+        let mut fast_dec = WireDecoder::new();
+        let mut fast_frames = Vec::new();
+        // 4 queued, the 5th overflows, a forced key packet starts the next 4: the queue ends on 20, 21.
+        for n in 0..22 {
+            ada.publisher.publish(&frame(n, n as i32), fps).unwrap();
+            fast_frames.extend(decode_all(&take(fast.queue()).await, &mut fast_dec));
+        }
+        assert_eq!(fast_frames, (0..22).map(|n| frame(n, n as i32)).collect::<Vec<_>>());
+        assert!(slow.queue().dropped() > 0);
+        assert!(slow.queue().high_water() <= 4);
+        let got = decode_all(&take(slow.queue()).await, &mut WireDecoder::new());
+        assert_eq!(got, vec![frame(20, 20), frame(21, 21)]);
+    }
+}

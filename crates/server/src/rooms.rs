@@ -1,0 +1,162 @@
+//! The registry of rooms: creating them (with their tokens), finding them by name, listing the
+//! public ones.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
+use crate::auth::{RandomError, Token};
+use crate::config::Limits;
+use crate::metrics::Metrics;
+use crate::room::{Room, RoomSummary};
+
+/// The longest room or participant name.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Whether `name` may name a room or participant: 1..=64 ASCII letters, digits, `-`, `_`, `.`.
+pub fn is_valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= MAX_NAME_LEN
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_' | b'.'))
+}
+
+/// Why a room could not be created.
+#[derive(Debug)]
+pub enum CreateError {
+    /// The name breaks the rules of [`is_valid_name`].
+    BadName(String),
+    /// A room of that name exists.
+    Exists(String),
+    /// `max_rooms` rooms exist.
+    TooMany(usize),
+    /// No token could be made.
+    Random(RandomError),
+}
+
+impl fmt::Display for CreateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CreateError::BadName(n) => {
+                write!(f, "room name '{n}': expected 1 to {MAX_NAME_LEN} ASCII letters, digits, '-', '_' or '.'")
+            }
+            CreateError::Exists(n) => write!(f, "room {n} exists already"),
+            CreateError::TooMany(limit) => write!(f, "the server holds its most rooms ({limit})"),
+            CreateError::Random(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for CreateError {}
+
+/// A new room and the secrets that only its creator is told.
+#[derive(Debug)]
+pub struct CreatedRoom {
+    /// The room.
+    pub room: Arc<Room>,
+    /// The token participants join with.
+    pub token: Token,
+    /// For a private room: the token viewers need.
+    pub view_token: Option<Token>,
+}
+
+/// All rooms.
+#[derive(Debug)]
+pub struct Rooms {
+    rooms: Mutex<BTreeMap<String, Arc<Room>>>,
+    limits: Arc<Limits>,
+    metrics: Arc<Metrics>,
+}
+
+impl Rooms {
+    /// No rooms yet.
+    pub fn new(limits: Arc<Limits>, metrics: Arc<Metrics>) -> Self {
+        Rooms { rooms: Mutex::new(BTreeMap::new()), limits, metrics }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<String, Arc<Room>>> {
+        self.rooms.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Creates a room; `name` `None` picks a random one. `private` makes viewers need a token.
+    pub fn create(&self, name: Option<&str>, private: bool) -> Result<CreatedRoom, CreateError> {
+        let name = match name {
+            Some(n) => n.to_owned(),
+            None => format!("room-{}", &Token::random().map_err(CreateError::Random)?.expose()[..10]),
+        };
+        let token = Token::random().map_err(CreateError::Random)?;
+        let view_token = if private { Some(Token::random().map_err(CreateError::Random)?) } else { None };
+        self.insert(&name, token, view_token)
+    }
+
+    /// Creates a room with tokens the caller chose (the demo room, tests).
+    pub fn insert(&self, name: &str, token: Token, view_token: Option<Token>) -> Result<CreatedRoom, CreateError> {
+        if !is_valid_name(name) {
+            return Err(CreateError::BadName(name.to_owned()));
+        }
+        let mut rooms = self.lock();
+        if rooms.contains_key(name) {
+            return Err(CreateError::Exists(name.to_owned()));
+        }
+        if rooms.len() >= self.limits.max_rooms {
+            return Err(CreateError::TooMany(self.limits.max_rooms));
+        }
+        let room = Arc::new(Room::new(
+            name.to_owned(),
+            token.clone(),
+            view_token.clone(),
+            self.limits.clone(),
+            self.metrics.clone(),
+        ));
+        rooms.insert(name.to_owned(), room.clone());
+        Ok(CreatedRoom { room, token, view_token })
+    }
+
+    /// The room called `name`.
+    pub fn get(&self, name: &str) -> Option<Arc<Room>> {
+        self.lock().get(name).cloned()
+    }
+
+    /// The public rooms, by name.
+    pub fn list_public(&self) -> Vec<RoomSummary> {
+        let rooms: Vec<Arc<Room>> = self.lock().values().cloned().collect();
+        rooms.iter().filter(|r| !r.is_private()).map(|r| r.summary()).collect()
+    }
+
+    /// How many rooms exist.
+    pub fn len(&self) -> usize {
+        self.lock().len()
+    }
+
+    /// Whether no room exists.
+    pub fn is_empty(&self) -> bool {
+        self.lock().is_empty()
+    }
+
+    /// Every room (shutdown).
+    pub fn all(&self) -> Vec<Arc<Room>> {
+        self.lock().values().cloned().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_tokens_and_limits() {
+        let rooms = Rooms::new(Arc::new(Limits { max_rooms: 2, ..Limits::default() }), Arc::default());
+        let a = rooms.create(Some("standup"), false).unwrap();
+        assert!(a.room.check_join_token(Some(a.token.expose())));
+        assert!(!a.room.check_join_token(Some("nope")));
+        assert!(!a.room.check_join_token(None));
+        assert!(matches!(rooms.create(Some("standup"), false), Err(CreateError::Exists(_))));
+        assert!(matches!(rooms.create(Some("a/b"), false), Err(CreateError::BadName(_))));
+        let b = rooms.create(None, true).unwrap();
+        assert!(b.room.name().starts_with("room-"));
+        assert!(!b.room.check_view_token(None));
+        assert!(b.room.check_view_token(Some(b.view_token.as_ref().unwrap().expose())));
+        assert!(matches!(rooms.create(None, false), Err(CreateError::TooMany(2))));
+        let listed: Vec<String> = rooms.list_public().into_iter().map(|r| r.room).collect();
+        assert_eq!(listed, ["standup"]);
+    }
+}

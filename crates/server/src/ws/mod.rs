@@ -1,0 +1,225 @@
+//! WebSocket sessions. `participant` and `viewer` decide who may join and what their messages
+//! mean; this module owns what both share: reading the `hello`, refusing a socket with a reason,
+//! and the session loop — a send task that drains the receiver's queue (and pings), and a read
+//! loop that enforces the size limit and idle timeout, hands messages to the role, and on any
+//! close waits briefly for the peer's close frame so that ours is not lost to a reset.
+
+pub mod participant;
+pub mod viewer;
+
+use std::sync::Arc;
+
+use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
+use futures_util::stream::SplitSink;
+use futures_util::{SinkExt, StreamExt};
+use tokio::time::{Instant, timeout, timeout_at};
+
+use crate::metrics::{self, Metrics};
+use crate::protocol::{ClientMessage, Hello, ServerMessage, close, parse_client_message};
+use crate::receiver::{Outgoing, ReceiverQueue};
+use crate::server::AppState;
+
+/// A message from the peer, after the size check.
+#[derive(Debug)]
+pub(crate) enum Incoming {
+    /// A text frame.
+    Text(Utf8Bytes),
+    /// A binary frame.
+    Binary(bytes::Bytes),
+}
+
+/// A close frame's reason is at most 123 bytes.
+fn close_message(code: u16, reason: &str) -> Message {
+    let mut end = reason.len().min(123);
+    while !reason.is_char_boundary(end) {
+        end -= 1;
+    }
+    Message::Close(Some(CloseFrame { code, reason: Utf8Bytes::from(&reason[..end]) }))
+}
+
+/// Refuses a socket that has not joined: an error message, a close frame, and a short wait for
+/// the peer's close.
+pub(crate) async fn refuse(mut socket: WebSocket, app: &AppState, code: u16, error: &str, message: String) {
+    tracing::debug!(code, error, "{message}");
+    metrics::inc(&app.metrics.sockets_closed_by_policy);
+    let text = ServerMessage::error(error, message.clone()).to_json();
+    let reason = message;
+    let linger = app.limits.close_linger();
+    let _ = timeout(linger, async {
+        if let Ok(text) = Utf8Bytes::try_from(text) {
+            socket.send(Message::Text(text)).await?;
+        }
+        socket.send(close_message(code, &reason)).await?;
+        while let Some(Ok(_)) = socket.next().await {}
+        Ok::<(), axum::Error>(())
+    })
+    .await;
+}
+
+/// Reads the first message, which must be a `hello` within `hello_timeout`.
+pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result<Hello, (u16, &'static str, String)> {
+    let deadline = Instant::now() + app.limits.hello_timeout();
+    loop {
+        let message = match timeout_at(deadline, socket.next()).await {
+            Err(_) => return Err((close::POLICY, "no_hello", "expected a hello message first, found silence".into())),
+            Ok(None) | Ok(Some(Err(_))) => {
+                return Err((close::NORMAL, "gone", "the socket closed before hello".into()));
+            }
+            Ok(Some(Ok(m))) => m,
+        };
+        match message {
+            Message::Text(text) if text.len() <= app.limits.max_message_bytes => {
+                return match parse_client_message(&text) {
+                    Ok(ClientMessage::Hello(hello)) => Ok(hello),
+                    Ok(_) => Err((close::POLICY, "no_hello", "expected a hello message first".into())),
+                    Err(e) => Err((close::POLICY, "bad_message", e.to_string())),
+                };
+            }
+            Message::Ping(_) | Message::Pong(_) => continue,
+            Message::Close(_) => return Err((close::NORMAL, "gone", "the socket closed before hello".into())),
+            Message::Text(_) | Message::Binary(_) => {
+                return Err((close::POLICY, "no_hello", "expected a hello text message first".into()));
+            }
+        }
+    }
+}
+
+/// Runs a joined session until it closes. `on_message` gets each text or binary message that is
+/// within the size limit; it answers through `queue` (push an error, or close it).
+pub(crate) async fn run_session(
+    socket: WebSocket,
+    app: &AppState,
+    queue: Arc<ReceiverQueue>,
+    mut on_message: impl FnMut(Incoming),
+) {
+    let (sink, mut stream) = socket.split();
+    let mut sender = tokio::spawn(send_loop(sink, queue.clone(), app.limits.ping_interval(), app.metrics.clone()));
+    let mut shutdown = app.shutdown.clone();
+    let limits = &app.limits;
+    let mut closing_since: Option<Instant> = None;
+    let mut last_heard = Instant::now();
+    let mut sender_done = false;
+    loop {
+        let deadline = match closing_since {
+            Some(t) => t + limits.close_linger(),
+            None => last_heard + limits.idle_timeout(),
+        };
+        tokio::select! {
+            _ = shutdown.recv(), if closing_since.is_none() => {
+                queue.close(close::GOING_AWAY, "server shutting down");
+            }
+            _ = &mut sender, if !sender_done => {
+                sender_done = true;
+                // The close frame is out (or the socket broke): wait briefly for the peer's.
+                queue.close(close::NORMAL, "");
+            }
+            read = timeout_at(deadline, stream.next()) => match read {
+                Err(_) if closing_since.is_some() => break,
+                Err(_) => queue.close(close::GOING_AWAY, "idle timeout"),
+                Ok(None) => break,
+                Ok(Some(Err(e))) => {
+                    if closing_since.is_some() {
+                        break;
+                    }
+                    // tungstenite's own cap (twice ours) is the only size error it reports.
+                    tracing::debug!("read failed: {e}");
+                    if is_too_big(e) {
+                        metrics::inc(&app.metrics.sockets_closed_by_policy);
+                        queue.close(close::TOO_BIG, "message too big");
+                    } else {
+                        break;
+                    }
+                }
+                Ok(Some(Ok(message))) => {
+                    last_heard = Instant::now();
+                    let incoming = match message {
+                        Message::Close(_) => {
+                            // tungstenite answers the close itself; reading on sees the end.
+                            queue.close(close::NORMAL, "");
+                            None
+                        }
+                        Message::Ping(_) | Message::Pong(_) => None,
+                        Message::Text(t) => Some((t.len(), Incoming::Text(t))),
+                        Message::Binary(b) => Some((b.len(), Incoming::Binary(b))),
+                    };
+                    if let Some((len, incoming)) = incoming
+                        && closing_since.is_none()
+                    {
+                        if len > limits.max_message_bytes {
+                            metrics::inc(&app.metrics.sockets_closed_by_policy);
+                            let why = format!("message of {len} bytes is above the limit of {}", limits.max_message_bytes);
+                            queue.push_control(ServerMessage::error("too_big", why.clone()).to_json());
+                            queue.close(close::TOO_BIG, why);
+                        } else {
+                            on_message(incoming);
+                        }
+                    }
+                }
+            },
+        }
+        if closing_since.is_none() && queue.is_closed() {
+            closing_since = Some(Instant::now());
+        }
+    }
+    queue.close(close::NORMAL, "");
+    if !sender_done && timeout(limits.close_linger(), &mut sender).await.is_err() {
+        sender.abort();
+    }
+}
+
+/// Whether a read failed on tungstenite's size cap.
+fn is_too_big(e: axum::Error) -> bool {
+    let inner = e.into_inner();
+    matches!(inner.downcast_ref::<tungstenite::Error>(), Some(tungstenite::Error::Capacity(_)))
+}
+
+/// Writes the queue to the socket, batching what is ready; pings every `ping_interval`; sends
+/// the close frame when the queue closes.
+async fn send_loop(
+    mut sink: SplitSink<WebSocket, Message>,
+    queue: Arc<ReceiverQueue>,
+    ping_interval: std::time::Duration,
+    metrics: Arc<Metrics>,
+) {
+    let mut batch = Vec::with_capacity(64);
+    let mut ping = tokio::time::interval_at(Instant::now() + ping_interval, ping_interval);
+    loop {
+        tokio::select! {
+            next = queue.next_batch(&mut batch, 64) => match next {
+                Ok(()) => {
+                    for item in batch.drain(..) {
+                        let message = match item {
+                            Outgoing::Control(json) => match Utf8Bytes::try_from(json) {
+                                Ok(text) => Message::Text(text),
+                                Err(_) => continue,
+                            },
+                            Outgoing::Data(bytes) => {
+                                metrics::inc(&metrics.packets_sent);
+                                metrics.bytes_sent.fetch_add(bytes.len() as u64, std::sync::atomic::Ordering::Relaxed);
+                                Message::Binary(bytes)
+                            }
+                        };
+                        if sink.feed(message).await.is_err() {
+                            queue.close(close::NORMAL, "");
+                            return;
+                        }
+                    }
+                    if sink.flush().await.is_err() {
+                        queue.close(close::NORMAL, "");
+                        return;
+                    }
+                }
+                Err(reason) => {
+                    let _ = sink.send(close_message(reason.code, &reason.reason)).await;
+                    return;
+                }
+            },
+            _ = ping.tick() => {
+                if sink.send(Message::Ping(bytes::Bytes::new())).await.is_err() {
+                    queue.close(close::NORMAL, "");
+                    return;
+                }
+            }
+        }
+    }
+}

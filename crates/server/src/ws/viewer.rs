@@ -1,0 +1,54 @@
+//! A view-only socket: `hello` (with the view token in a private room, and a mode), then the
+//! room's streams. A viewer has nothing to publish; data it sends is refused as bad.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::extract::ws::WebSocket;
+
+use super::{Incoming, read_hello, refuse, run_session};
+use crate::metrics;
+use crate::protocol::{ServerMessage, close};
+use crate::room::{Room, ViewMode};
+use crate::server::AppState;
+
+/// Runs one viewer socket to its end.
+pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, peer: SocketAddr) {
+    let hello = match read_hello(&mut socket, &app).await {
+        Ok(h) => h,
+        Err((code, error, message)) => {
+            return refuse(socket, &app, code, error, format!("room {}: {message}", room.name())).await;
+        }
+    };
+    if !room.check_view_token(hello.token.as_deref()) {
+        let message = format!("room {}: this room is private; the view token is missing or wrong", room.name());
+        return refuse(socket, &app, close::POLICY, "bad_token", message).await;
+    }
+    let Some(mode) = ViewMode::parse(hello.mode.as_deref()) else {
+        let message = format!("room {}: mode '{}': expected fap", room.name(), hello.mode.unwrap_or_default());
+        return refuse(socket, &app, close::POLICY, "bad_mode", message).await;
+    };
+    let receiver = match room.join_viewer(mode) {
+        Ok(r) => r,
+        Err(e) => return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await,
+    };
+    tracing::debug!(room = room.name(), %peer, "viewer joined");
+    metrics::inc(&app.metrics.viewers);
+    let queue = receiver.queue().clone();
+    let mut bad =
+        crate::ingest::Ingest::new(room.name(), "viewer", 1, app.limits.max_bad_frames, app.limits.bad_frame_window());
+    let refused = format!("room {}: viewers only watch; join as a participant to publish", room.name());
+    run_session(socket, &app, queue.clone(), |_: Incoming| {
+        metrics::inc(&app.metrics.bad_frames);
+        queue.push_control(ServerMessage::error("not_allowed", refused.clone()).to_json());
+        if bad.count_bad(Instant::now()) {
+            metrics::inc(&app.metrics.sockets_closed_by_policy);
+            queue.close(close::POLICY, "too many bad messages");
+        }
+    })
+    .await;
+    drop(receiver);
+    metrics::dec(&app.metrics.viewers);
+    tracing::debug!(room = room.name(), %peer, "viewer left");
+}
