@@ -5,6 +5,7 @@ pub mod fap;
 pub mod model;
 pub mod peri;
 pub mod render;
+pub mod server;
 
 use std::process::ExitCode;
 
@@ -31,6 +32,12 @@ enum Command {
     /// Build partial expression ratio images (PERIs) into a face folder.
     #[command(subcommand)]
     Peri(peri::PeriCommand),
+    /// Run the meeting server: rooms of FAP streams over WebSocket (docs/protocol.md).
+    Serve(server::serve::ServeArgs),
+    /// Join a room as a participant and publish a FAP file at its frame rate.
+    Send(server::send::SendArgs),
+    /// Watch a room and collect one participant's stream (as a .fap, .fba or .fcs file).
+    View(server::view::ViewArgs),
 }
 
 /// Runs the parsed command; `Err` is a one-line message for stderr (exit code 2).
@@ -40,5 +47,8 @@ pub fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Render(args) => render::run(args),
         Command::Model(cmd) => model::run(cmd),
         Command::Peri(cmd) => peri::run(cmd),
+        Command::Serve(args) => server::serve::run(args),
+        Command::Send(args) => server::send::run(args),
+        Command::View(args) => server::view::run(args),
     }
 }

@@ -1,0 +1,14 @@
+//! `facecast serve`, `facecast send` and `facecast view`: the meeting server and its two clients.
+//! Thin: arguments, files and printing; the work is in `facecast-server` and `facecast-client`.
+
+pub mod send;
+pub mod serve;
+pub mod view;
+
+/// A multi-threaded tokio runtime for one command.
+fn runtime() -> Result<tokio::runtime::Runtime, String> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| format!("cannot start the async runtime: {e}"))
+}

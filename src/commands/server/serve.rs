@@ -1,0 +1,86 @@
+//! `facecast serve`.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use facecast_server::{Config, Server};
+
+use crate::commands::face_arg;
+
+/// `facecast serve` arguments.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// The address to listen on (loopback by default; put a TLS proxy in front to serve a network).
+    #[arg(long, value_name = "ADDR")]
+    bind: Option<SocketAddr>,
+    /// The face folder the server's default model is (default: the embedded face).
+    #[arg(long, value_name = "DIR")]
+    model: Option<PathBuf>,
+    /// Do not open the public room 'demo' with its three built-in participants.
+    #[arg(long)]
+    no_demo: bool,
+    /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, limits
+    /// (docs/protocol.md lists the fields). Command-line options override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+/// Runs the server until SIGINT or SIGTERM.
+pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
+    let mut config = match &args.config {
+        Some(path) => Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?,
+        None => Config::default(),
+    };
+    if let Some(bind) = args.bind {
+        config.bind = bind;
+    }
+    if args.no_demo {
+        config.demo = false;
+    }
+    // The face is checked now, so that a bad folder stops the server before it listens; the
+    // rendering viewer modes (a later issue) draw with it.
+    face_arg::load_face(args.model.as_deref())?;
+    let face_label = match &args.model {
+        Some(dir) => dir.display().to_string(),
+        None => face_arg::embedded_label(),
+    };
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
+    let runtime = super::runtime()?;
+    runtime.block_on(async move {
+        let server = Server::bind(config).await.map_err(|e| e.to_string())?;
+        let addr = server.local_addr();
+        println!("facecast serving on http://{addr}/ (face: {face_label})");
+        if let Some(token) = server.demo_token() {
+            println!("room 'demo' is open; its join token is {}", token.expose());
+        }
+        server.run(stop_signal()).await.map_err(|e| format!("http://{addr}/: {e}"))?;
+        println!("facecast stopped");
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+/// SIGINT (Ctrl-C) or, on Unix, SIGTERM.
+async fn stop_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
