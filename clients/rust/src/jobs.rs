@@ -48,7 +48,7 @@ pub async fn publish(
     let interval = Duration::from_secs_f64(f64::from(fps.denominator) / f64::from(fps.numerator.max(1)));
     let mut report = PublishReport::default();
     let Some(last) = frames.last() else {
-        client.close().await;
+        report.errors = client.close().await;
         return Ok(report);
     };
     let pass_frames = u64::from(last.number) + 1;
@@ -82,7 +82,7 @@ pub async fn publish(
             break;
         }
     }
-    client.close().await;
+    report.errors.extend(client.close().await);
     Ok(report)
 }
 

@@ -322,17 +322,22 @@ impl ParticipantClient {
         self.conn.events.recv().await
     }
 
-    /// Sends a close frame (1000) and waits for the server's, up to two seconds.
-    pub async fn close(mut self) {
+    /// Sends a close frame (1000) and waits for the server's, up to two seconds. Returns the
+    /// error messages that came meanwhile (about the last frames sent, say).
+    pub async fn close(mut self) -> Vec<String> {
         self.conn.close().await;
+        let mut errors = Vec::new();
         let _ = tokio::time::timeout(std::time::Duration::from_secs(2), async {
             while let Some(event) = self.conn.events.recv().await {
-                if matches!(event, Event::Closed { .. }) {
-                    break;
+                match event {
+                    Event::Closed { .. } => break,
+                    Event::Error { message, .. } => errors.push(message),
+                    _ => {}
                 }
             }
         })
         .await;
+        errors
     }
 }
 

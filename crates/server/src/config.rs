@@ -79,6 +79,10 @@ pub struct Limits {
     pub close_linger_ms: u64,
     /// How long graceful shutdown waits for sockets to finish before giving up on them.
     pub shutdown_grace_ms: u64,
+    /// The kernel send buffer of every accepted socket (`SO_SNDBUF`). `None` leaves it to the
+    /// kernel's autotuning, which may grow to megabytes for a viewer that stops reading; a fixed
+    /// size bounds that memory (FAP streams need little: a few kbit/s each).
+    pub socket_send_buffer_bytes: Option<u32>,
 }
 
 impl Default for Limits {
@@ -101,6 +105,7 @@ impl Default for Limits {
             hello_timeout_ms: 10_000,
             close_linger_ms: 2_000,
             shutdown_grace_ms: 5_000,
+            socket_send_buffer_bytes: None,
         }
     }
 }

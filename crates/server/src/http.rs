@@ -35,7 +35,8 @@ async fn index() -> &'static str {
 }
 
 async fn metrics(State(app): State<Arc<AppState>>) -> Response {
-    let text = app.metrics.render(app.rooms.len());
+    let high_water = app.rooms.all().iter().map(|r| r.queue_stats().0).max().unwrap_or(0);
+    let text = app.metrics.render(app.rooms.len(), high_water);
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response()
 }
 

@@ -75,11 +75,17 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
-/// The largest magnitude FAP `n` (3..=68) may take: its FBA intra range times its quantiser step,
-/// what a standard decoder can represent.
+/// The widest intra range an MPEG-4 FBA stream header can declare for a FAP, in its quantiser
+/// steps (a 5-bit `v` times 60; ISO/IEC 14496-2, `docs/formats.md`).
+pub const FBA_WIDEST_RANGE_STEPS: i32 = 31 * 60;
+
+/// The largest magnitude FAP `n` (3..=68) may take: the widest range a standard FBA stream can
+/// carry it in, [`FBA_WIDEST_RANGE_STEPS`] times the FAP's quantiser step from the FAP table.
+/// (The table's own I-frame ranges are a decoder's defaults, and real files pass them: the
+/// committed fixture closes the eyelids to 1100 where the default range ends at 1080.)
 pub fn fap_limit(n: u8) -> Option<i32> {
     let info = fap_info(n)?;
-    (n >= 3).then(|| i32::from(info.i_range) * i32::from(info.quant_step))
+    (n >= 3).then(|| FBA_WIDEST_RANGE_STEPS.max(i32::from(info.i_range)) * i32::from(info.quant_step))
 }
 
 fn check_ranges(at: &str, frame: &FapFrame) -> Result<(), InputError> {
@@ -231,9 +237,9 @@ mod tests {
         let (got, fps) = ingest.packet(&enc.encode(&f).unwrap()).unwrap();
         assert_eq!((got, fps), (f, FrameRate::per_second(25)));
         f.number = 1;
-        f.set(3, 5000);
+        f.set(3, 8000);
         let e = ingest.packet(&enc.encode(&f).unwrap()).unwrap_err();
-        assert_eq!(e.to_string(), "room demo, stream ada: frame 1: FAP3 (open_jaw) = 5000 is outside -4320..=4320");
+        assert_eq!(e.to_string(), "room demo, stream ada: frame 1: FAP3 (open_jaw) = 8000 is outside -7440..=7440");
         let e = ingest.packet(&[0; 16 * 1024 + 1]).unwrap_err();
         assert_eq!(e.code(), "bad_frame");
         assert!(e.needs_key());

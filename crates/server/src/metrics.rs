@@ -31,8 +31,6 @@ pub struct Metrics {
     pub bytes_sent: AtomicU64,
     /// Data packets receivers skipped because their queue overflowed.
     pub packets_dropped: AtomicU64,
-    /// The longest any receiver's data queue has been.
-    pub receiver_queue_high_water: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
     pub sockets_closed_by_policy: AtomicU64,
 }
@@ -48,9 +46,10 @@ pub(crate) fn dec(counter: &AtomicU64) {
 }
 
 impl Metrics {
-    /// The Prometheus text exposition, with `rooms` (a gauge the registry knows) added.
-    pub fn render(&self, rooms: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 14] = [
+    /// The Prometheus text exposition, with what the rooms know added: how many there are, and
+    /// the longest data queue any of their receivers has had.
+    pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
+        let rows: [(&str, &str, &str, &AtomicU64); 13] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -63,7 +62,6 @@ impl Metrics {
             ("packets_sent_total", "counter", "data messages written to sockets", &self.packets_sent),
             ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
             ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
-            ("receiver_queue_high_water", "gauge", "longest receiver data queue seen", &self.receiver_queue_high_water),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
         ];
         let mut out = String::new();
@@ -72,6 +70,10 @@ impl Metrics {
             let _ = writeln!(out, "facecast_{name} {}", value.load(Ordering::Relaxed));
         }
         let _ = writeln!(out, "# HELP facecast_rooms Rooms open.\n# TYPE facecast_rooms gauge\nfacecast_rooms {rooms}");
+        let _ = writeln!(
+            out,
+            "# HELP facecast_receiver_queue_high_water Longest data queue of a connected receiver.\n# TYPE facecast_receiver_queue_high_water gauge\nfacecast_receiver_queue_high_water {queue_high_water}"
+        );
         out
     }
 }

@@ -17,7 +17,7 @@ use std::time::Duration;
 use axum::extract::connect_info::Connected;
 use axum::serve::{IncomingStream, Listener};
 use tokio::io::{AsyncRead, AsyncWrite, AsyncWriteExt, ReadBuf};
-use tokio::net::{TcpListener, TcpStream};
+use tokio::net::{TcpListener, TcpSocket, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use crate::auth::{OriginPolicy, Token};
@@ -83,7 +83,7 @@ impl Server {
     /// Binds `config.bind` (port 0 picks a free port) and opens the demo room if configured.
     pub async fn bind(config: Config) -> Result<Server, StartError> {
         let listener =
-            TcpListener::bind(config.bind).await.map_err(|error| StartError::Bind { addr: config.bind, error })?;
+            listen(config.bind, &config.limits).map_err(|error| StartError::Bind { addr: config.bind, error })?;
         let limits = Arc::new(config.limits.clone());
         let metrics = Arc::new(Metrics::default());
         let rooms = Arc::new(Rooms::new(limits.clone(), metrics.clone()));
@@ -143,6 +143,18 @@ impl Server {
         }
         Ok(())
     }
+}
+
+/// A listening socket; accepted sockets inherit its send buffer size.
+fn listen(addr: SocketAddr, limits: &Limits) -> io::Result<TcpListener> {
+    let socket = if addr.is_ipv4() { TcpSocket::new_v4()? } else { TcpSocket::new_v6()? };
+    #[cfg(unix)]
+    socket.set_reuseaddr(true)?;
+    if let Some(bytes) = limits.socket_send_buffer_bytes {
+        socket.set_send_buffer_size(bytes)?;
+    }
+    socket.bind(addr)?;
+    socket.listen(1024)
 }
 
 /// The peer's address, as handlers see it (`ConnectInfo<PeerAddr>`).

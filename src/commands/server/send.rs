@@ -34,7 +34,7 @@ pub struct SendArgs {
     fps: Option<u32>,
 }
 
-/// Publishes the file; exit 0 when every frame went out.
+/// Publishes the file; exit 0 when every frame went out and none was refused.
 pub fn run(args: SendArgs) -> Result<ExitCode, String> {
     let loaded = load::load(&args.file)?;
     let name = match args.name {
@@ -53,9 +53,12 @@ pub fn run(args: SendArgs) -> Result<ExitCode, String> {
     let report = runtime
         .block_on(facecast_client::publish(&args.url, &args.room, &loaded.frames, loaded.header.fps, &options))
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
-    for error in &report.errors {
-        eprintln!("{}: server: {error}", args.file.display());
-    }
     println!("sent {} frames to room {} as {name}", report.frames_sent, args.room);
-    Ok(ExitCode::SUCCESS)
+    match report.errors.as_slice() {
+        [] => Ok(ExitCode::SUCCESS),
+        [only] => Err(format!("{}: the server refused: {only}", args.file.display())),
+        [first, rest @ ..] => {
+            Err(format!("{}: the server refused: {first} (and {} more)", args.file.display(), rest.len()))
+        }
+    }
 }
