@@ -536,3 +536,75 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     let rest: Vec<String> = lines.map_while(Result::ok).collect();
     assert_eq!(rest, ["facecast stopped"]);
 }
+
+/// `.fap` text sent in small chunks is published frame by frame, exactly.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fap_text_in_chunks_is_published() {
+    let server = TestServer::fast().await;
+    let room = create_room(&server.url, Some("script"), false).await.unwrap();
+    let mut viewer = ViewerClient::connect(&server.url, "script", None).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "script", "ada", &room.token, None, FPS).await.unwrap();
+    let id = own_stream(&ada);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/golden.fap");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let expected = fap_codec::text::parse(text.as_bytes(), &Default::default()).unwrap().frames;
+    for chunk in text.as_bytes().chunks(7) {
+        ada.send_fap_text(std::str::from_utf8(chunk).unwrap()).await.unwrap();
+    }
+    assert_eq!(frames_of(&mut viewer, id, expected.len()).await, expected);
+    server.stop().await;
+}
+
+/// Frames above `max_fps` are dropped with one `rate_limited` error; the rest go through.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn frames_above_the_rate_cap_are_dropped() {
+    let server = TestServer::start(Limits { max_fps: 10, ..Limits::default() }).await;
+    let room = create_room(&server.url, Some("capped"), false).await.unwrap();
+    let mut viewer = ViewerClient::connect(&server.url, "capped", None).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "capped", "ada", &room.token, None, FPS).await.unwrap();
+    let id = own_stream(&ada);
+    let frames = clip(Clip::Talker, 0..40);
+    for f in &frames {
+        ada.send_frame(f).await.unwrap();
+    }
+    match next(&mut ada).await {
+        Event::Error { code, message, .. } => {
+            assert_eq!(code, "rate_limited");
+            assert!(message.contains("above 10 frames per second"), "{message}");
+        }
+        other => panic!("expected rate_limited, found {other:?}"),
+    }
+    // A burst of half a second (5 frames) passes at once; the next 35 come far faster than 10/s.
+    let got = frames_of(&mut viewer, id, 5).await;
+    assert_eq!(got, frames[..5]);
+    assert!(server.metrics.rate_limited_frames.load(std::sync::atomic::Ordering::Relaxed) >= 30);
+    server.stop().await;
+}
+
+/// A socket that answers no pings is closed as idle (1001); one that reads stays.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_socket_is_closed_as_idle_and_a_live_one_stays() {
+    let limits = Limits { ping_interval_ms: 50, idle_timeout_ms: 300, ..Limits::default() };
+    let server = TestServer::start(limits).await;
+    create_room(&server.url, Some("quiet"), false).await.unwrap();
+    let url = format!("{}/ws/quiet/view", server.url.replace("http", "ws"));
+    let (mut silent, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    futures_util::SinkExt::send(&mut silent, tokio_tungstenite::tungstenite::Message::text(r#"{"type":"hello"}"#))
+        .await
+        .unwrap();
+    let mut live = ViewerClient::connect(&server.url, "quiet", None).await.unwrap();
+    // The silent socket reads nothing (so answers no ping) for a second.
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let mut close = None;
+    while let Some(Ok(m)) = within("the silent socket ends", silent.next()).await {
+        if let tokio_tungstenite::tungstenite::Message::Close(frame) = m {
+            close = frame;
+        }
+    }
+    let close = close.expect("a close frame");
+    assert_eq!((u16::from(close.code), close.reason.as_str()), (1001, "idle timeout"));
+    // The live one answered every ping (its reader does) and is still in the room.
+    assert_eq!(server.room("quiet").summary().viewers, 1);
+    assert!(tokio::time::timeout(Duration::from_millis(100), live.next_event()).await.is_err(), "nothing came");
+    server.stop().await;
+}
