@@ -108,7 +108,7 @@ pub struct Ingest {
     packets: u64,
     text: Option<TextDecoder>,
     rate: RateCap,
-    bad: BadMessages,
+    bad: BadMessageWindow,
 }
 
 impl Ingest {
@@ -120,7 +120,7 @@ impl Ingest {
             packets: 0,
             text: None,
             rate: RateCap::new(max_fps),
-            bad: BadMessages::new(max_bad, bad_window),
+            bad: BadMessageWindow::new(max_bad, bad_window),
         }
     }
 
@@ -201,20 +201,22 @@ impl RateCap {
     }
 }
 
-/// Bad messages within a sliding window.
+/// Bad messages within a sliding window: more than `max` of them within `window` is too many.
 #[derive(Debug)]
-struct BadMessages {
+pub struct BadMessageWindow {
     max: usize,
     window: Duration,
     times: VecDeque<Instant>,
 }
 
-impl BadMessages {
-    fn new(max: u32, window: Duration) -> Self {
-        BadMessages { max: max as usize, window, times: VecDeque::new() }
+impl BadMessageWindow {
+    /// No bad messages yet.
+    pub fn new(max: u32, window: Duration) -> Self {
+        BadMessageWindow { max: max as usize, window, times: VecDeque::new() }
     }
 
-    fn record(&mut self, now: Instant) -> bool {
+    /// Counts one at `now`; `true` when there are now too many.
+    pub fn record(&mut self, now: Instant) -> bool {
         while self.times.front().is_some_and(|&t| now.saturating_duration_since(t) > self.window) {
             self.times.pop_front();
         }
@@ -273,7 +275,7 @@ mod tests {
         assert_eq!(admitted, 5, "a burst of half a second");
         assert!(cap.admit(t0 + Duration::from_millis(100)));
         assert!(!cap.admit(t0 + Duration::from_millis(100)));
-        let mut bad = BadMessages::new(2, Duration::from_secs(1));
+        let mut bad = BadMessageWindow::new(2, Duration::from_secs(1));
         assert!(!bad.record(t0));
         assert!(!bad.record(t0));
         assert!(bad.record(t0));

@@ -29,7 +29,7 @@ use crate::receiver::{Pushed, ReceiverQueue};
 
 /// How a viewer wants its faces. Only `Fap` exists yet; `Texture` and `Frame` (rendered by the
 /// server, once per stream and setting) are the next issue's, and will be fed from the same
-/// decoded frames that [`Stream`] keeps.
+/// decoded frames that each stream keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ViewMode {
     /// The stream's packets, shared bytes; the viewer renders.

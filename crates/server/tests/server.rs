@@ -123,3 +123,57 @@ async fn refusals_name_their_reason() {
     assert!(fine.starts_with("HTTP/1.1 200 OK\r\n"), "{fine}");
     stop.send(()).unwrap();
 }
+
+#[tokio::test]
+async fn the_total_cap_holds_new_connections_until_one_closes() {
+    let (addr, stop, _task) = start(Limits { max_connections: 2, ..Limits::default() }).await;
+    let held = [TcpStream::connect(&addr).await.unwrap(), TcpStream::connect(&addr).await.unwrap()];
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let waiting = tokio::spawn({
+        let addr = addr.clone();
+        async move { http(&addr, "GET /healthz HTTP/1.1\r\nhost: x\r\nconnection: close\r\n\r\n").await }
+    });
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert!(!waiting.is_finished(), "a third connection was served while two were open");
+    drop(held);
+    let answer = tokio::time::timeout(Duration::from_secs(5), waiting).await.unwrap().unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200 OK\r\n"), "{answer}");
+    stop.send(()).unwrap();
+}
+
+#[tokio::test]
+async fn a_full_room_refuses_with_1013_and_an_oversized_hello_with_1009() {
+    let limits = Limits { max_viewers_per_room: 1, max_message_bytes: 1024, ..Limits::default() };
+    let (addr, stop, _task) = start(limits).await;
+    let post =
+        "POST /api/rooms HTTP/1.1\r\nhost: x\r\ncontent-length: 15\r\nconnection: close\r\n\r\n{\"room\":\"tiny\"}";
+    assert!(http(&addr, post).await.starts_with("HTTP/1.1 201"));
+    let url = format!("ws://{addr}/ws/tiny/view");
+    let (mut first, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
+    first.send(Message::text(r#"{"type":"hello"}"#)).await.unwrap();
+    assert!(matches!(first.next().await, Some(Ok(Message::Text(_)))));
+    let (mut second, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
+    second.send(Message::text(r#"{"type":"hello"}"#)).await.unwrap();
+    assert_eq!(
+        second.next().await.unwrap().unwrap(),
+        Message::text(r#"{"type":"error","code":"room_full","message":"room tiny: full (1 viewers)"}"#)
+    );
+    match second.next().await {
+        Some(Ok(Message::Close(Some(frame)))) => assert_eq!(u16::from(frame.code), 1013),
+        other => panic!("expected a close frame, found {other:?}"),
+    }
+    let (mut big, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
+    big.send(Message::text(format!(r#"{{"type":"hello","token":"{}"}}"#, "x".repeat(2000)))).await.unwrap();
+    let error = big.next().await.unwrap().unwrap();
+    assert_eq!(
+        error,
+        Message::text(
+            r#"{"type":"error","code":"too_big","message":"room tiny: message of 2027 bytes is above the limit of 1024"}"#
+        )
+    );
+    match big.next().await {
+        Some(Ok(Message::Close(Some(frame)))) => assert_eq!(u16::from(frame.code), 1009),
+        other => panic!("expected a close frame, found {other:?}"),
+    }
+    stop.send(()).unwrap();
+}

@@ -67,8 +67,17 @@ pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result
             }
             Ok(Some(Ok(m))) => m,
         };
+        let len = match &message {
+            Message::Text(t) => t.len(),
+            Message::Binary(b) => b.len(),
+            _ => 0,
+        };
+        if len > app.limits.max_message_bytes {
+            let limit = app.limits.max_message_bytes;
+            return Err((close::TOO_BIG, "too_big", format!("message of {len} bytes is above the limit of {limit}")));
+        }
         match message {
-            Message::Text(text) if text.len() <= app.limits.max_message_bytes => {
+            Message::Text(text) => {
                 return match parse_client_message(&text) {
                     Ok(ClientMessage::Hello(hello)) => Ok(hello),
                     Ok(_) => Err((close::POLICY, "no_hello", "expected a hello message first".into())),
@@ -77,8 +86,8 @@ pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result
             }
             Message::Ping(_) | Message::Pong(_) => continue,
             Message::Close(_) => return Err((close::NORMAL, "gone", "the socket closed before hello".into())),
-            Message::Text(_) | Message::Binary(_) => {
-                return Err((close::POLICY, "no_hello", "expected a hello text message first".into()));
+            Message::Binary(_) => {
+                return Err((close::POLICY, "no_hello", "expected a hello text message first, found binary".into()));
             }
         }
     }

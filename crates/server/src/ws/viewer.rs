@@ -8,6 +8,7 @@ use std::time::Instant;
 use axum::extract::ws::WebSocket;
 
 use super::{Incoming, read_hello, refuse, run_session};
+use crate::ingest::BadMessageWindow;
 use crate::metrics;
 use crate::protocol::{ServerMessage, close};
 use crate::room::{Room, ViewMode};
@@ -36,13 +37,12 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
     tracing::debug!(room = room.name(), %peer, "viewer joined");
     metrics::inc(&app.metrics.viewers);
     let queue = receiver.queue().clone();
-    let mut bad =
-        crate::ingest::Ingest::new(room.name(), "viewer", 1, app.limits.max_bad_frames, app.limits.bad_frame_window());
+    let mut bad = BadMessageWindow::new(app.limits.max_bad_frames, app.limits.bad_frame_window());
     let refused = format!("room {}: viewers only watch; join as a participant to publish", room.name());
     run_session(socket, &app, queue.clone(), |_: Incoming| {
         metrics::inc(&app.metrics.bad_frames);
         queue.push_control(ServerMessage::error("not_allowed", refused.clone()).to_json());
-        if bad.count_bad(Instant::now()) {
+        if bad.record(Instant::now()) {
             metrics::inc(&app.metrics.sockets_closed_by_policy);
             queue.close(close::POLICY, "too many bad messages");
         }
