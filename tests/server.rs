@@ -492,6 +492,17 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     let url = first.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
     let token_line = lines.next().unwrap().unwrap();
     let token = token_line.rsplit(' ').next().unwrap().to_owned();
+    // The demo's built-in participants are there and moving; view needs --stream among three.
+    let ben = facecast()
+        .args(["view", "--url", &url, "--room", "demo", "--stream", "ben", "--frames", "3"])
+        .output()
+        .unwrap();
+    assert!(ben.status.success(), "{}", String::from_utf8_lossy(&ben.stderr));
+    assert!(String::from_utf8_lossy(&ben.stdout).ends_with("3 frames of ben\n"));
+    let which = facecast().args(["view", "--url", &url, "--room", "demo"]).output().unwrap();
+    assert_eq!(which.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&which.stderr);
+    assert_eq!(stderr, format!("{url}: room demo has 3 streams (ada, ben, cleo); choose one with --stream\n"));
     let mut viewers = Vec::new();
     for _ in 0..3 {
         viewers.push(ViewerClient::connect(&url, "demo", None).await.unwrap());
@@ -607,4 +618,47 @@ async fn a_silent_socket_is_closed_as_idle_and_a_live_one_stays() {
     assert_eq!(server.room("quiet").summary().viewers, 1);
     assert!(tokio::time::timeout(Duration::from_millis(100), live.next_event()).await.is_err(), "nothing came");
     server.stop().await;
+}
+
+/// `publish` with looping: the passes follow each other with rising numbers and times.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_looping_publish_keeps_numbers_rising() {
+    let server = TestServer::fast().await;
+    let room = create_room(&server.url, Some("loop"), false).await.unwrap();
+    let mut viewer = ViewerClient::connect(&server.url, "loop", None).await.unwrap();
+    let frames = clip(Clip::Nodder, 0..10);
+    let options = facecast_client::PublishOptions {
+        name: "ada".into(),
+        token: room.token.clone(),
+        model: None,
+        fps: Some(FrameRate::per_second(500)),
+        looping: true,
+        max_loops: Some(3),
+    };
+    let report = facecast_client::publish(&server.url, "loop", &frames, FPS, &options).await.unwrap();
+    assert_eq!(report, facecast_client::PublishReport { frames_sent: 30, errors: vec![] });
+    let id = match next(&mut viewer).await {
+        Event::Joined(info) => info.stream,
+        other => panic!("expected ada to join, found {other:?}"),
+    };
+    let got = frames_of(&mut viewer, id, 30).await;
+    for (i, f) in got.iter().enumerate() {
+        let source = &frames[i % 10];
+        assert_eq!(f.number, i as u32);
+        assert_eq!(f.time_us, source.time_us + (i as u64 / 10) * 400_000);
+        assert!(f.same_content(source));
+    }
+    server.stop().await;
+}
+
+/// `serve --config` names the file and the field when the configuration is wrong.
+#[test]
+fn serve_refuses_a_bad_configuration_naming_the_file() {
+    let dir = temp_dir("config");
+    let path = dir.join("server.json");
+    std::fs::write(&path, r#"{"limits": {"max_fsp": 30}}"#).unwrap();
+    let o = facecast().args(["serve", "--config"]).arg(&path).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.starts_with(&format!("{}: unknown field `max_fsp`", path.display())), "{stderr}");
 }

@@ -44,6 +44,13 @@ pub enum ClientError {
         /// What.
         message: String,
     },
+    /// The room has several streams and none was named.
+    Ambiguous {
+        /// The room.
+        room: String,
+        /// The participants' names.
+        streams: Vec<String>,
+    },
     /// Frames could not be encoded for sending.
     Encode(String),
     /// An HTTP call failed.
@@ -74,6 +81,12 @@ impl fmt::Display for ClientError {
             ClientError::Protocol { room, message } => {
                 write!(f, "room {room}: the server broke the protocol: {message}")
             }
+            ClientError::Ambiguous { room, streams } => write!(
+                f,
+                "room {room} has {} streams ({}); choose one with --stream",
+                streams.len(),
+                streams.join(", ")
+            ),
             ClientError::Encode(e) => write!(f, "cannot encode the frames: {e}"),
             ClientError::Http { url, error } => write!(f, "{url}: {error}"),
         }

@@ -16,7 +16,7 @@ pub struct PublishOptions {
     pub token: String,
     /// The face model (the server's default if `None`).
     pub model: Option<String>,
-    /// Pace (and declare) this rate instead of the file's.
+    /// Pace (and declare) this rate instead of the file's; the frames keep their times.
     pub fps: Option<FrameRate>,
     /// Start again after the last frame, numbering on, until `max_loops` (or forever).
     pub looping: bool,
@@ -34,7 +34,8 @@ pub struct PublishReport {
 }
 
 /// Joins `room` as a participant and sends `frames` paced at `fps` (or `options.fps`), the `i`-th
-/// frame of a pass at start + `i` frame intervals. Looping passes keep numbers and times rising.
+/// frame sent at start + `i` frame intervals. Looping passes keep numbers and times rising: pass
+/// `k` adds `k` × (last number + 1) to the numbers and that many frames at `fps` to the times.
 pub async fn publish(
     url: &str,
     room: &str,
@@ -42,6 +43,7 @@ pub async fn publish(
     fps: FrameRate,
     options: &PublishOptions,
 ) -> Result<PublishReport, ClientError> {
+    let file_fps = fps;
     let fps = options.fps.unwrap_or(fps);
     let mut client =
         ParticipantClient::connect(url, room, &options.name, &options.token, options.model.as_deref(), fps).await?;
@@ -52,7 +54,8 @@ pub async fn publish(
         return Ok(report);
     };
     let pass_frames = u64::from(last.number) + 1;
-    let pass_us = fps.frame_time_us(pass_frames);
+    // Frames keep the times the file gives them, so a pass lasts as long as the file says.
+    let pass_us = file_fps.frame_time_us(pass_frames);
     let start = Instant::now();
     let mut pass = 0u64;
     let mut index = 0u64;
@@ -116,13 +119,9 @@ fn pick(streams: &[StreamInfo], wanted: Option<&str>, room: &str) -> Result<Opti
         None => match streams {
             [] => Ok(None),
             [one] => Ok(Some(one.clone())),
-            many => Err(ClientError::Protocol {
+            many => Err(ClientError::Ambiguous {
                 room: room.to_owned(),
-                message: format!(
-                    "the room has {} streams ({}); choose one with --stream",
-                    many.len(),
-                    many.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
-                ),
+                streams: many.iter().map(|s| s.name.clone()).collect(),
             }),
         },
     }

@@ -29,7 +29,7 @@ pub struct SendArgs {
     /// Start again after the last frame, until interrupted.
     #[arg(long = "loop")]
     looping: bool,
-    /// Send at this many frames per second instead of the file's rate.
+    /// Send at this many frames per second instead of the file's rate (the frames keep their times).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     fps: Option<u32>,
 }
