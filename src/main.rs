@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 mod commands;
+mod out;
 
 use std::process::ExitCode;
 

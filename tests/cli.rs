@@ -187,3 +187,24 @@ fn convert_refuses_unknown_extensions_and_quant_for_text() {
     let o = facecast(&["fap", "convert", a.to_str().unwrap(), dir.join("x.fap").to_str().unwrap(), "--quant", "3"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A reader that goes away early ends the program quietly: no panic, exit 0.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(["model", "inspect"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end at once, long before the child has loaded its face and prints: its
+    // first write fails with EPIPE.
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit {status}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

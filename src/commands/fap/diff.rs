@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use fap_codec::{FAP_COUNT, FapFrame, fap_info};
 
 use super::load;
+use crate::out::outln;
 
 /// The largest difference in each high-level field or low-level FAP, over all frames.
 #[derive(Debug)]
@@ -73,21 +74,15 @@ pub fn run(a: &Path, b: &Path, tolerance: f64) -> Result<ExitCode, String> {
     }
     let mut ok = true;
     if fa.frames.len() != fb.frames.len() {
-        println!(
-            "frame count differs: {} has {}, {} has {}",
-            a.display(),
-            fa.frames.len(),
-            b.display(),
-            fb.frames.len()
-        );
+        outln!("frame count differs: {} has {}, {} has {}", a.display(), fa.frames.len(), b.display(), fb.frames.len());
         ok = false;
     }
     if d.number_mismatches > 0 {
-        println!("frame numbers differ in {} frames", d.number_mismatches);
+        outln!("frame numbers differ in {} frames", d.number_mismatches);
         ok = false;
     }
     if let Some(first) = d.mask_mismatches.first() {
-        println!("masks differ in {} frames (first at frame {first})", d.mask_mismatches.len());
+        outln!("masks differ in {} frames (first at frame {first})", d.mask_mismatches.len());
         ok = false;
     }
     let mut worst = 0i64;
@@ -110,13 +105,13 @@ pub fn run(a: &Path, b: &Path, tolerance: f64) -> Result<ExitCode, String> {
     }
     let compared = fa.frames.len().min(fb.frames.len());
     if rows.is_empty() {
-        println!("{compared} frames compared: every value is equal");
+        outln!("{compared} frames compared: every value is equal");
     } else {
-        println!("{compared} frames compared: largest difference {worst}; per FAP:");
+        outln!("{compared} frames compared: largest difference {worst}; per FAP:");
         for r in rows {
-            println!("{r}");
+            outln!("{r}");
         }
     }
-    println!("{}", if ok { "within tolerance" } else { "NOT within tolerance" });
+    outln!("{}", if ok { "within tolerance" } else { "NOT within tolerance" });
     Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

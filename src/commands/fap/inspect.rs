@@ -8,6 +8,7 @@ use fap_codec::{FAP_COUNT, fap_info, wire};
 use serde::Serialize;
 
 use super::load::{self, Format, Rate};
+use crate::out::outln;
 
 #[derive(Debug, Serialize)]
 struct FapRange {
@@ -49,7 +50,7 @@ pub fn run(path: &Path, json: bool) -> Result<ExitCode, String> {
     let loaded = load::load(path)?;
     let report = build(path, &loaded)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+        outln!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
     } else {
         print_text(&report);
     }
@@ -139,16 +140,16 @@ fn build(path: &Path, l: &load::Loaded) -> Result<Report, String> {
 }
 
 fn print_text(r: &Report) {
-    println!("file       {}", r.file);
+    outln!("file       {}", r.file);
     match (r.dialect, r.line_ending) {
-        (Some(d), Some(e)) => println!("format     .fap text, {d} dialect, {} line ends", e.to_uppercase()),
-        _ => println!("format     .{}", r.format),
+        (Some(d), Some(e)) => outln!("format     .fap text, {d} dialect, {} line ends", e.to_uppercase()),
+        _ => outln!("format     .{}", r.format),
     }
     if let Some(v) = &r.version {
-        println!("version    {v}");
+        outln!("version    {v}");
     }
-    println!("name       {}", r.name);
-    println!("fps        {}", r.fps);
+    outln!("name       {}", r.name);
+    outln!("fps        {}", r.fps);
     let declared = match r.declared_frames {
         Some(d) if d as usize != r.frames => format!(" (the header declares {d})"),
         _ => String::new(),
@@ -157,25 +158,25 @@ fn print_text(r: &Report) {
         (Some(a), Some(b)) => format!(", numbered {a}..={b}"),
         _ => String::new(),
     };
-    println!("frames     {}{numbers}{declared}", r.frames);
-    println!("duration   {:.3} s", r.duration_s);
+    outln!("frames     {}{numbers}{declared}", r.frames);
+    outln!("duration   {:.3} s", r.duration_s);
     let list: Vec<String> = r.faps_used.iter().map(u8::to_string).collect();
-    println!("faps used  {} : {}", r.faps_used.len(), list.join(" "));
+    outln!("faps used  {} : {}", r.faps_used.len(), list.join(" "));
     if r.rounded_values > 0 {
-        println!("note       {} non-integral values were rounded to whole FAP units", r.rounded_values);
+        outln!("note       {} non-integral values were rounded to whole FAP units", r.rounded_values);
     }
-    println!("ranges");
+    outln!("ranges");
     for f in &r.fap_ranges {
-        println!("  FAP{:<3} {:<22} {:>8} .. {}", f.fap, f.name, f.min, f.max);
+        outln!("  FAP{:<3} {:<22} {:>8} .. {}", f.fap, f.name, f.min, f.max);
     }
-    println!("size                    bits/frame   kbit/s");
-    println!("  text                  {:>10.1} {:>8.3}", r.text_bits_per_frame, r.text_kbit_per_s);
+    outln!("size                    bits/frame   kbit/s");
+    outln!("  text                  {:>10.1} {:>8.3}", r.text_bits_per_frame, r.text_kbit_per_s);
     match (r.fba_bits_per_frame, r.fba_kbit_per_s, &r.fba_error) {
-        (Some(b), Some(k), _) => println!("  .fba lossless         {b:>10.1} {k:>8.3}"),
-        (_, _, Some(e)) => println!("  .fba lossless         not representable: {e}"),
+        (Some(b), Some(k), _) => outln!("  .fba lossless         {b:>10.1} {k:>8.3}"),
+        (_, _, Some(e)) => outln!("  .fba lossless         not representable: {e}"),
         _ => {}
     }
-    println!(
+    outln!(
         "  stream lossless       {:>10.1} {:>8.3}   ({} key packet{})",
         r.wire_bits_per_frame,
         r.wire_kbit_per_s,

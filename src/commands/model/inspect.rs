@@ -10,6 +10,7 @@ use peri_engine::face::PeriSource;
 use serde::Serialize;
 
 use crate::commands::face_arg;
+use crate::out::outln;
 
 #[derive(Debug, Serialize)]
 struct FeaturePointReport {
@@ -114,7 +115,7 @@ pub fn run(model: Option<&Path>, json: bool) -> Result<ExitCode, String> {
     let label = model.map_or_else(face_arg::embedded_label, |m| m.display().to_string());
     let report = report(&face, label)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+        outln!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
     } else {
         print_text(&report);
     }
@@ -203,28 +204,32 @@ fn report(face: &Face, model: String) -> Result<Report, String> {
 }
 
 fn print_text(r: &Report) {
-    println!("model      {}", r.model);
-    println!("name       {}", r.name);
+    outln!("model      {}", r.model);
+    outln!("name       {}", r.name);
     if !r.description.is_empty() {
-        println!("about      {}", r.description);
+        outln!("about      {}", r.description);
     }
-    println!("mesh       {} vertices ({} drawn), {} triangles", r.vertices, r.drawn_vertices, r.triangles);
-    println!("texture    {}×{}", r.texture[0], r.texture[1]);
+    outln!("mesh       {} vertices ({} drawn), {} triangles", r.vertices, r.drawn_vertices, r.triangles);
+    outln!("texture    {}×{}", r.texture[0], r.texture[1]);
     let f = &r.fapu;
-    println!(
+    outln!(
         "FAPU       IRISD0 {:.4}  ES0 {:.4}  ENS0 {:.4}  MNS0 {:.4}  MW0 {:.4}  (model units)",
-        f.irisd0, f.es0, f.ens0, f.mns0, f.mw0
+        f.irisd0,
+        f.es0,
+        f.ens0,
+        f.mns0,
+        f.mw0
     );
     let mut names: Vec<&str> = r.feature_points.keys().map(String::as_str).collect();
     names.sort_by_key(|n| fap_codec::FeaturePoint::parse(n));
-    println!("points     {}: {}", names.len(), names.join(" "));
-    println!("animates   {} of the 66 low-level FAPs", r.animates.len());
+    outln!("points     {}: {}", names.len(), names.join(" "));
+    outln!("animates   {} of the 66 low-level FAPs", r.animates.len());
     for g in &r.regions {
         let faps: Vec<String> = g.faps.iter().map(u8::to_string).collect();
-        println!("region     {:<12} {:>6} positions, FAPs {}", g.name, g.positions, faps.join(" "));
+        outln!("region     {:<12} {:>6} positions, FAPs {}", g.name, g.positions, faps.join(" "));
     }
     let part = |n: Option<usize>| n.map_or("-".to_string(), |n| n.to_string());
-    println!(
+    outln!(
         "rig        jaw {}  head {}  eyes {}/{}  pupils {}/{}  tongue {}",
         part(r.rig.jaw),
         part(r.rig.head),
@@ -234,14 +239,14 @@ fn print_text(r: &Report) {
         r.rig.pupil_r,
         r.rig.tongue
     );
-    println!("peris      {}", r.peris.len());
+    outln!("peris      {}", r.peris.len());
     for p in &r.peris {
         let driving: Vec<String> = p
             .driving_faps
             .iter()
             .map(|d| format!("{}FAP{} {}", if d.sign < 0.0 { "−" } else { "" }, d.fap, d.name))
             .collect();
-        println!(
+        outln!(
             "  {:<12} {:<9} {}x{}+{}+{}{}{}  Fmax {}  ratio {:.2}..{:.2}",
             p.name,
             p.source,
@@ -259,6 +264,6 @@ fn print_text(r: &Report) {
             p.ratio_range[0],
             p.ratio_range[1]
         );
-        println!("  {:<12} driven by {}", "", driving.join(", "));
+        outln!("  {:<12} driven by {}", "", driving.join(", "));
     }
 }

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use crate::out::outln;
 use clap::{Args, ValueEnum};
 use fap_codec::FeaturePoint;
 use peri_engine::face::manifest::{DrivingEntry, PeriEntry};
@@ -194,7 +195,7 @@ pub fn run(args: BuildArgs) -> Result<ExitCode, String> {
     let logs = front.logs();
     let ratio = |l: i16| 2f32.powf(f32::from(l) / 1024.0);
     let (lo, hi) = (logs.iter().min().copied().unwrap_or(0), logs.iter().max().copied().unwrap_or(0));
-    println!(
+    outln!(
         "built {} ({}): {}×{} at ({}, {}), ratio {:.3}..{:.3}{}; {} now has {} PERIs",
         args.name,
         front_file,

@@ -8,6 +8,7 @@ use facecast_client::PublishOptions;
 use fap_codec::FrameRate;
 
 use crate::commands::fap::load;
+use crate::out::outln;
 
 /// `facecast send` arguments.
 #[derive(Debug, Args)]
@@ -53,7 +54,7 @@ pub fn run(args: SendArgs) -> Result<ExitCode, String> {
     let report = runtime
         .block_on(facecast_client::publish(&args.url, &args.room, &loaded.frames, loaded.header.fps, &options))
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
-    println!("sent {} frames to room {} as {name}", report.frames_sent, args.room);
+    outln!("sent {} frames to room {} as {name}", report.frames_sent, args.room);
     match report.errors.as_slice() {
         [] => Ok(ExitCode::SUCCESS),
         [only] => Err(format!("{}: the server refused: {only}", args.file.display())),

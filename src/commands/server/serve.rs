@@ -8,6 +8,7 @@ use clap::Args;
 use facecast_server::{Config, Server};
 
 use crate::commands::face_arg;
+use crate::out::outln;
 
 /// `facecast serve` arguments.
 #[derive(Debug, Args)]
@@ -52,12 +53,12 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     runtime.block_on(async move {
         let server = Server::bind(config).await.map_err(|e| e.to_string())?;
         let addr = server.local_addr();
-        println!("facecast serving on http://{addr}/ (face: {face_label})");
+        outln!("facecast serving on http://{addr}/ (face: {face_label})");
         if let Some(token) = server.demo_token() {
-            println!("room 'demo' is open; its join token is {}", token.expose());
+            outln!("room 'demo' is open; its join token is {}", token.expose());
         }
         server.run(stop_signal()).await.map_err(|e| format!("http://{addr}/: {e}"))?;
-        println!("facecast stopped");
+        outln!("facecast stopped");
         Ok(ExitCode::SUCCESS)
     })
 }

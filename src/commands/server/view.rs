@@ -9,6 +9,7 @@ use facecast_client::ViewOptions;
 use fap_codec::text::{Dialect, FapHeader};
 
 use crate::commands::fap::load::{self, Format};
+use crate::out::outln;
 
 /// `facecast view` arguments.
 #[derive(Debug, Args)]
@@ -66,13 +67,13 @@ pub fn run(args: ViewArgs) -> Result<ExitCode, String> {
             let bytes = load::encode(format, &header, &viewed.frames, Dialect::Reference, 0)
                 .map_err(|e| format!("{}: {e}", path.display()))?;
             std::fs::write(&path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-            println!("wrote {} frames of {} to {}", viewed.frames.len(), viewed.name, path.display());
+            outln!("wrote {} frames of {} to {}", viewed.frames.len(), viewed.name, path.display());
         }
         _ => {
             for f in &viewed.frames {
-                println!("{} {} µs {} FAPs", f.number, f.time_us, f.mask.len());
+                outln!("{} {} µs {} FAPs", f.number, f.time_us, f.mask.len());
             }
-            println!("{} frames of {}", viewed.frames.len(), viewed.name);
+            outln!("{} frames of {}", viewed.frames.len(), viewed.name);
         }
     }
     Ok(ExitCode::SUCCESS)
