@@ -33,7 +33,8 @@ pub struct Composer {
     gain: Vec<f32>,
     table: Vec<f32>,
     side_table: Vec<f32>,
-    /// Each PERI's exponents (front, side) and blend at the last composition.
+    /// Each PERI's exponents (front, side) and blend at the last composition (zeros and the
+    /// default blend when it is off).
     last: Vec<Option<(f32, f32, Blend)>>,
     /// The rectangles whose pixels the last composition may have changed.
     changed: Vec<crate::texture::Rect>,
@@ -43,6 +44,13 @@ impl Composer {
     /// A composer; its buffers grow to the texture on first use.
     pub fn new() -> Self {
         Composer::default()
+    }
+
+    /// The rectangles the last [`Composer::compose`] may have changed: those of the PERIs whose
+    /// strength, head-yaw weights or blend differ from the call before (all of them on the first
+    /// call, or when the texture or the PERI list changed size).
+    pub fn changed(&self) -> &[crate::texture::Rect] {
+        &self.changed
     }
 
     /// Writes into `out` the rectangles of every PERI, from `base` multiplied by the PERIs active in
@@ -66,30 +74,25 @@ impl Composer {
             self.gain = vec![1.0; w as usize * h as usize];
         }
         let (front_w, side_w) = view_weights(head_yaw(frame));
+        let fits = |p: &&Peri| p.rect.fits(w, h);
+        // Gains: products over every active PERI; and which PERIs differ from the last call.
         for (peri, last) in peris.iter().zip(&mut self.last) {
             let s = peri.strength(frame);
-            let now = match &peri.side {
-                Some(_) => (s * front_w, s * side_w, blend),
-                None => (s, 0.0, blend),
+            let now = match (&peri.side, s) {
+                // Off is off, whatever the blend.
+                (_, 0.0) => (0.0, 0.0, Blend::default()),
+                (Some(_), _) => (s * front_w, s * side_w, blend),
+                (None, _) => (s, 0.0, blend),
             };
-            // Off is off, whatever the blend.
-            let now = if s == 0.0 { (0.0, 0.0, Blend::Exponent) } else { now };
-            if *last != Some(now) && peri.rect.fits(w, h) {
+            let fit = fits(&peri);
+            if *last != Some(now) && fit {
                 self.changed.push(peri.rect);
             }
             *last = Some(now);
-        }
-        let fits = |p: &&Peri| p.rect.fits(w, h);
-        // Gains: products over every active PERI.
-        for peri in peris.iter().filter(fits) {
-            let s = peri.strength(frame);
-            if s == 0.0 {
+            let (a_front, a_side, _) = now;
+            if s == 0.0 || !fit {
                 continue;
             }
-            let (a_front, a_side) = match &peri.side {
-                Some(_) => (s * front_w, s * side_w),
-                None => (s, 0.0),
-            };
             fill_table(&mut self.table, a_front, blend);
             let r = peri.rect;
             match &peri.side {
@@ -147,15 +150,6 @@ impl Composer {
                 self.gain[row..row + r.width as usize].fill(1.0);
             }
         }
-    }
-}
-
-impl Composer {
-    /// The rectangles the last [`Composer::compose`] may have changed: those of the PERIs whose
-    /// strength, head-yaw weights or blend differ from the call before (all of them on the first
-    /// call, or when the texture or the PERI list changed size).
-    pub fn changed(&self) -> &[crate::texture::Rect] {
-        &self.changed
     }
 }
 
