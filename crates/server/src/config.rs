@@ -83,6 +83,20 @@ pub struct Limits {
     /// kernel's autotuning, which may grow to megabytes for a viewer that stops reading; a fixed
     /// size bounds that memory (FAP streams need little: a few kbit/s each).
     pub socket_send_buffer_bytes: Option<u32>,
+
+    // The rendered viewer modes (`texture`, `frame`; `crate::render`).
+    /// The largest `size` a `frame` viewer may ask for (pixels, square).
+    pub max_render_size: u32,
+    /// The `size` of a `frame` viewer that names none.
+    pub default_render_size: u32,
+    /// The highest `fps` a `frame` viewer may ask for; also caps the stream's own rate.
+    pub max_render_fps: u32,
+    /// Renderers (one per stream and setting being watched) that may run at once, all rooms.
+    pub max_renderers: usize,
+    /// Images one `frame` viewer may have queued; beyond it older ones are dropped.
+    pub render_queue_images: usize,
+    /// JPEG quality, 1 to 100.
+    pub jpeg_quality: u8,
 }
 
 impl Default for Limits {
@@ -106,6 +120,12 @@ impl Default for Limits {
             close_linger_ms: 2_000,
             shutdown_grace_ms: 5_000,
             socket_send_buffer_bytes: None,
+            max_render_size: 1024,
+            default_render_size: 256,
+            max_render_fps: 30,
+            max_renderers: 64,
+            render_queue_images: 8,
+            jpeg_quality: 85,
         }
     }
 }
@@ -186,7 +206,7 @@ impl Config {
     /// Checks the values that would make the server useless or unsafe.
     pub fn check(&self) -> Result<(), ConfigError> {
         let l = &self.limits;
-        let positive: [(&'static str, usize); 8] = [
+        let positive: [(&'static str, usize); 12] = [
             ("limits.max_connections", l.max_connections),
             ("limits.max_connections_per_ip", l.max_connections_per_ip),
             ("limits.max_rooms", l.max_rooms),
@@ -195,6 +215,10 @@ impl Config {
             ("limits.receiver_queue_packets", l.receiver_queue_packets),
             ("limits.receiver_queue_control", l.receiver_queue_control),
             ("limits.max_fps", l.max_fps as usize),
+            ("limits.max_render_fps", l.max_render_fps as usize),
+            ("limits.max_renderers", l.max_renderers),
+            ("limits.render_queue_images", l.render_queue_images),
+            ("limits.jpeg_quality", usize::from(l.jpeg_quality)),
         ];
         for (field, value) in positive {
             if value == 0 {
@@ -203,6 +227,15 @@ impl Config {
         }
         if l.max_message_bytes < 1024 {
             return Err(ConfigError::Invalid { field: "limits.max_message_bytes", expected: "at least 1024" });
+        }
+        if l.jpeg_quality > 100 {
+            return Err(ConfigError::Invalid { field: "limits.jpeg_quality", expected: "1 to 100" });
+        }
+        if l.default_render_size < crate::render::MIN_SIZE || l.default_render_size > l.max_render_size {
+            return Err(ConfigError::Invalid {
+                field: "limits.default_render_size",
+                expected: "at least 16 and at most limits.max_render_size",
+            });
         }
         if self.models.is_empty() {
             return Err(ConfigError::Invalid { field: "models", expected: "at least one model name" });

@@ -26,6 +26,10 @@
 //!   the shared encoded bytes, late joiners' key packets.
 //! - [`receiver`]: one receiver's bounded queue, which skips to the next key packet on overflow.
 //! - [`auth`]: tokens compared in constant time, the Origin allow-list.
+//! - [`render`]: the `texture` and `frame` viewer modes: one renderer per stream and setting,
+//!   shared by its viewers and running only while watched, drawing on the blocking pool
+//!   (`render/hub.rs`), the engine's player (`draw.rs`), image encoding (`encode.rs`) and the
+//!   image data frame (`message.rs`). [`faces`]: the face models it draws with.
 //! - [`metrics`]: the counters and their Prometheus text.
 //! - [`demo`]: the `demo` room and its three built-in participants.
 //!
@@ -36,11 +40,13 @@
 pub mod auth;
 pub mod config;
 pub mod demo;
+pub mod faces;
 pub mod http;
 pub mod ingest;
 pub mod metrics;
 pub mod protocol;
 pub mod receiver;
+pub mod render;
 pub mod room;
 pub mod rooms;
 pub mod server;
@@ -48,4 +54,5 @@ pub mod shutdown;
 pub mod ws;
 
 pub use config::{Config, ConfigError, Limits};
+pub use faces::Faces;
 pub use server::{Server, StartError};

@@ -33,6 +33,12 @@ pub struct Metrics {
     pub packets_dropped: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
     pub sockets_closed_by_policy: AtomicU64,
+    /// Renderers (a stream drawn with one setting for its viewers) running now.
+    pub renderers: AtomicU64,
+    /// Frames drawn for `frame` viewers (once per renderer, however many watch it).
+    pub frames_rendered: AtomicU64,
+    /// Textures composed for `texture` viewers (once per renderer).
+    pub textures_composed: AtomicU64,
 }
 
 /// Adds 1.
@@ -49,7 +55,7 @@ impl Metrics {
     /// The Prometheus text exposition, with what the rooms know added: how many there are, and
     /// the longest data queue any of their receivers has had.
     pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 13] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 16] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -63,6 +69,9 @@ impl Metrics {
             ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
             ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
+            ("renderers", "gauge", "renderers running", &self.renderers),
+            ("frames_rendered_total", "counter", "frames drawn for frame viewers", &self.frames_rendered),
+            ("textures_composed_total", "counter", "textures composed for texture viewers", &self.textures_composed),
         ];
         let mut out = String::new();
         for (name, kind, help, value) in rows {

@@ -54,9 +54,18 @@ pub struct Hello {
     /// The face model the participant's stream is for (participants; the server's default if absent).
     #[serde(default)]
     pub model: Option<String>,
-    /// How a viewer wants the faces: only `fap` exists yet.
+    /// How a viewer wants the faces: `fap` (the default), `texture` or `frame`.
     #[serde(default)]
     pub mode: Option<String>,
+    /// `frame` viewers: the images' width and height, pixels.
+    #[serde(default)]
+    pub size: Option<u32>,
+    /// `frame` viewers: the most images a second per stream (default: the stream's rate).
+    #[serde(default)]
+    pub fps: Option<u32>,
+    /// `texture` and `frame` viewers: `jpeg` (the default), `webp` (lossless) or `png`.
+    #[serde(default)]
+    pub format: Option<String>,
 }
 
 /// One stream as the room announces it.

@@ -10,7 +10,10 @@
 //!
 //! One lock per room guards its streams and receivers; it is held to encode one frame and push
 //! it into every queue, never across an `.await`. Receivers are kept apart from sockets: anything
-//! with a [`ReceiverQueue`] can be one (a recorder, a renderer in a later issue).
+//! with a [`ReceiverQueue`] can be one (a recorder, a renderer).
+//!
+//! For the rendered viewer modes each stream also keeps its latest frame in a `watch` channel
+//! ([`Room::stream_feeds`]): publishing replaces it and never waits; `crate::render` reads it.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -20,6 +23,7 @@ use std::time::{Duration, Instant};
 use bytes::Bytes;
 use fap_codec::wire::{WireEncodeError, WireEncoder, WireOptions};
 use fap_codec::{FapFrame, FrameRate};
+use tokio::sync::watch;
 
 use crate::auth::Token;
 use crate::config::Limits;
@@ -27,13 +31,16 @@ use crate::metrics::{self, Metrics};
 use crate::protocol::{ServerMessage, StreamId, StreamInfo, data_frame};
 use crate::receiver::{Pushed, ReceiverQueue};
 
-/// How a viewer wants its faces. Only `Fap` exists yet; `Texture` and `Frame` (rendered by the
-/// server, once per stream and setting) are the next issue's, and will be fed from the same
-/// decoded frames that each stream keeps.
+/// How a viewer wants its faces. `Texture` and `Frame` are rendered by `crate::render`, once per
+/// stream and setting, from each stream's [`StreamFeed`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ViewMode {
     /// The stream's packets, shared bytes; the viewer renders.
     Fap,
+    /// The stream's packets for geometry, and the PERI-composed texture's changed rectangles.
+    Texture,
+    /// Whole rendered frames only (no packets).
+    Frame,
 }
 
 impl ViewMode {
@@ -41,9 +48,29 @@ impl ViewMode {
     pub fn parse(name: Option<&str>) -> Option<ViewMode> {
         match name.unwrap_or("fap") {
             "fap" => Some(ViewMode::Fap),
+            "texture" => Some(ViewMode::Texture),
+            "frame" => Some(ViewMode::Frame),
             _ => None,
         }
     }
+
+    /// Whether its receivers get the stream's packets.
+    fn gets_packets(self) -> bool {
+        !matches!(self, ViewMode::Frame)
+    }
+}
+
+/// A stream's latest relayed frame and its rate (`None` before the first), replaced on every
+/// publish: a reader that falls behind sees only the newest (latest wins), and nobody waits.
+pub type LatestFrame = Option<(FapFrame, FrameRate)>;
+
+/// One stream's frames, for a renderer.
+#[derive(Clone, Debug)]
+pub struct StreamFeed {
+    /// The stream.
+    pub info: StreamInfo,
+    /// Its latest frame; closed when the stream ends.
+    pub frames: watch::Receiver<LatestFrame>,
 }
 
 /// Why someone could not join a room.
@@ -112,6 +139,8 @@ struct Stream {
     joiner_key: Option<(u32, Bytes)>,
     /// When a key packet was last forced for receivers that lost packets.
     last_forced_key: Option<Instant>,
+    /// The latest frame, for renderers.
+    latest: watch::Sender<LatestFrame>,
 }
 
 impl Stream {
@@ -143,6 +172,8 @@ struct ReceiverEntry {
     /// A participant does not receive its own stream.
     own: Option<StreamId>,
     is_viewer: bool,
+    /// Whether it gets the streams' packets (not a `frame` viewer).
+    packets: bool,
 }
 
 #[derive(Debug, Default)]
@@ -163,6 +194,18 @@ impl RoomState {
             }
         }
     }
+
+    /// Every stream's next packet a key packet, for receivers that lost packets; at most once per
+    /// `gap` per stream.
+    fn refresh_keys(&mut self, gap: Duration) {
+        let now = Instant::now();
+        for st in self.streams.values_mut() {
+            if st.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
+                st.last_forced_key = Some(now);
+                st.force_key();
+            }
+        }
+    }
 }
 
 /// A room. Shared as `Arc<Room>` by the registry, its sockets and its built-in participants.
@@ -174,6 +217,8 @@ pub struct Room {
     limits: Arc<Limits>,
     metrics: Arc<Metrics>,
     state: Mutex<RoomState>,
+    /// Bumped whenever a stream starts or ends (renderers follow the room's streams by it).
+    stream_set: watch::Sender<u64>,
 }
 
 /// A room as `GET /api/rooms` lists it.
@@ -205,6 +250,7 @@ impl Room {
             limits,
             metrics,
             state: Mutex::new(RoomState { next_stream: 1, ..RoomState::default() }),
+            stream_set: watch::Sender::new(0),
         }
     }
 
@@ -257,6 +303,23 @@ impl Room {
         Arc::new(ReceiverQueue::new(self.limits.receiver_queue_packets, self.limits.receiver_queue_control))
     }
 
+    /// Every stream's feed of latest frames, for renderers.
+    pub fn stream_feeds(&self) -> Vec<StreamFeed> {
+        let s = self.lock();
+        s.streams.values().map(|st| StreamFeed { info: st.info.clone(), frames: st.latest.subscribe() }).collect()
+    }
+
+    /// Changes whenever a stream starts or ends.
+    pub fn watch_streams(&self) -> watch::Receiver<u64> {
+        self.stream_set.subscribe()
+    }
+
+    /// Asks every stream for a key packet soon (a renderer's push overflowed a queue that also
+    /// holds packets), within `key_refresh_min_interval_ms`.
+    pub fn refresh_keys(&self) {
+        self.lock().refresh_keys(self.limits.key_refresh_min_interval());
+    }
+
     /// Adds a receiver: queues the room message, then a key packet of every stream now, and
     /// makes every stream's next packet a key packet the receiver will follow on from.
     fn add_receiver(
@@ -265,13 +328,14 @@ impl Room {
         queue: &Arc<ReceiverQueue>,
         own: Option<StreamId>,
         is_viewer: bool,
+        packets: bool,
     ) -> u64 {
         let streams: Vec<StreamInfo> =
             s.streams.values().filter(|st| Some(st.info.stream) != own).map(|st| st.info.clone()).collect();
         let viewers = s.viewers + usize::from(is_viewer);
         queue.push_control(ServerMessage::Room { room: self.name.clone(), you: own, streams, viewers }.to_json());
         for stream in s.streams.values_mut() {
-            if Some(stream.info.stream) == own {
+            if Some(stream.info.stream) == own || !packets {
                 continue;
             }
             if let Some(key) = stream.joiner_key() {
@@ -282,7 +346,7 @@ impl Room {
         }
         let id = s.next_receiver;
         s.next_receiver += 1;
-        s.receivers.insert(id, ReceiverEntry { queue: queue.clone(), own, is_viewer });
+        s.receivers.insert(id, ReceiverEntry { queue: queue.clone(), own, is_viewer, packets });
         if is_viewer {
             s.viewers += 1;
         }
@@ -317,19 +381,21 @@ impl Room {
                 last_frame: None,
                 joiner_key: None,
                 last_forced_key: None,
+                latest: watch::Sender::new(None),
             },
         );
+        self.stream_set.send_modify(|v| *v += 1);
         let queue = self.new_queue();
-        let receiver = self.add_receiver(&mut s, &queue, Some(id), false);
+        let receiver = self.add_receiver(&mut s, &queue, Some(id), false, true);
         Ok(Participant {
             publisher: Publisher { room: self.clone(), stream: id, name: name.to_owned() },
             receiver: Receiver { room: self.clone(), id: receiver, queue },
         })
     }
 
-    /// Joins as a view-only watcher.
+    /// Joins as a view-only watcher. A `frame` viewer's queue holds `render_queue_images` images
+    /// (they are large) and gets no packets; its images come from `crate::render`.
     pub fn join_viewer(self: &Arc<Self>, mode: ViewMode) -> Result<Receiver, JoinError> {
-        let ViewMode::Fap = mode;
         let mut s = self.lock();
         if s.viewers >= self.limits.max_viewers_per_room {
             return Err(JoinError::Full {
@@ -338,8 +404,13 @@ impl Room {
                 what: "viewers",
             });
         }
-        let queue = self.new_queue();
-        let id = self.add_receiver(&mut s, &queue, None, true);
+        let queue = match mode {
+            ViewMode::Frame => {
+                Arc::new(ReceiverQueue::new(self.limits.render_queue_images, self.limits.receiver_queue_control))
+            }
+            ViewMode::Fap | ViewMode::Texture => self.new_queue(),
+        };
+        let id = self.add_receiver(&mut s, &queue, None, true, mode.gets_packets());
         Ok(Receiver { room: self.clone(), id, queue })
     }
 
@@ -366,9 +437,13 @@ impl Room {
         let key = fap_codec::wire::is_key_packet(&stream.packet);
         let bytes = data_frame(stream_id, &stream.packet);
         stream.last_frame = Some(*frame);
+        stream.latest.send_replace(Some((*frame, fps)));
         let mut overflowed = false;
         for r in s.receivers.values() {
-            if r.own != Some(stream_id) && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed {
+            if r.packets
+                && r.own != Some(stream_id)
+                && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed
+            {
                 overflowed = true;
                 metrics::inc(&self.metrics.packets_dropped);
             }
@@ -376,14 +451,7 @@ impl Room {
         metrics::inc(&self.metrics.frames_published);
         if overflowed {
             // Every stream may have lost packets in that queue; refresh each, but not too often.
-            let now = Instant::now();
-            let gap = self.limits.key_refresh_min_interval();
-            for st in s.streams.values_mut() {
-                if st.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
-                    st.last_forced_key = Some(now);
-                    st.force_key();
-                }
-            }
+            s.refresh_keys(self.limits.key_refresh_min_interval());
         }
         Ok(())
     }
@@ -393,6 +461,8 @@ impl Room {
         if let Some(stream) = s.streams.remove(&stream_id) {
             let left = ServerMessage::Left { stream: stream_id, name: stream.info.name };
             s.broadcast_control(&left, None);
+            // Dropping `stream.latest` closes its feed: its renderers end.
+            self.stream_set.send_modify(|v| *v += 1);
             for r in s.receivers.values() {
                 r.queue.forget_stream(stream_id);
             }

@@ -22,8 +22,10 @@ use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use crate::auth::{OriginPolicy, Token};
 use crate::config::{Config, Limits};
+use crate::faces::Faces;
 use crate::metrics::{self, Metrics};
 use crate::protocol::close;
+use crate::render::RenderHub;
 use crate::rooms::{CreateError, Rooms};
 use crate::shutdown::{Shutdown, ShutdownTrigger};
 use crate::{demo, http};
@@ -43,6 +45,8 @@ pub struct AppState {
     pub origins: OriginPolicy,
     /// Cloned into every socket task; counts it as running until dropped.
     pub shutdown: Shutdown,
+    /// The renderers of the `texture` and `frame` viewer modes.
+    pub renders: Arc<RenderHub>,
 }
 
 /// Why the server could not start.
@@ -81,7 +85,14 @@ pub struct Server {
 
 impl Server {
     /// Binds `config.bind` (port 0 picks a free port) and opens the demo room if configured.
+    /// Without faces it relays `fap` streams only: see [`Server::bind_with_faces`].
     pub async fn bind(config: Config) -> Result<Server, StartError> {
+        Server::bind_with_faces(config, Faces::none()).await
+    }
+
+    /// [`Server::bind`] with the face models the `texture` and `frame` viewer modes draw with,
+    /// by the model names of `config.models`.
+    pub async fn bind_with_faces(config: Config, faces: Faces) -> Result<Server, StartError> {
         let listener =
             listen(config.bind, &config.limits).map_err(|error| StartError::Bind { addr: config.bind, error })?;
         let limits = Arc::new(config.limits.clone());
@@ -95,7 +106,9 @@ impl Server {
         } else {
             None
         };
-        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown: trigger.subscribe() });
+        let renders = Arc::new(RenderHub::new(faces, limits.clone(), metrics.clone()));
+        let shutdown = trigger.subscribe();
+        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown, renders });
         Ok(Server { listener, state, trigger, demo_token })
     }
 

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use facecast_server::{Config, Server};
+use facecast_server::{Config, Faces, Server};
 
 use crate::commands::face_arg;
 use crate::out::outln;
@@ -40,9 +40,10 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     if args.no_demo {
         config.demo = false;
     }
-    // The face is checked now, so that a bad folder stops the server before it listens; the
-    // rendering viewer modes (a later issue) draw with it.
-    face_arg::load_face(args.model.as_deref())?;
+    // The face is loaded now, so that a bad folder stops the server before it listens; it is the
+    // default model (the first of `models`), which the texture and frame viewer modes draw with.
+    let face = face_arg::load_face(args.model.as_deref())?;
+    let faces = config.models.first().map_or_else(Faces::none, |name| Faces::single(name.clone(), face));
     let face_label = match &args.model {
         Some(dir) => dir.display().to_string(),
         None => face_arg::embedded_label(),
@@ -51,7 +52,7 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
     let runtime = super::runtime()?;
     runtime.block_on(async move {
-        let server = Server::bind(config).await.map_err(|e| e.to_string())?;
+        let server = Server::bind_with_faces(config, faces).await.map_err(|e| e.to_string())?;
         let addr = server.local_addr();
         outln!("facecast serving on http://{addr}/ (face: {face_label})");
         if let Some(token) = server.demo_token() {

@@ -1,5 +1,7 @@
 //! A view-only socket: `hello` (with the view token in a private room, and a mode), then the
-//! room's streams. A viewer has nothing to publish; data it sends is refused as bad.
+//! room's streams: their packets (`fap`), their packets and composed textures (`texture`), or
+//! rendered frames (`frame`), the images from `crate::render`. A viewer has nothing to publish;
+//! data it sends is refused as bad.
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -11,7 +13,8 @@ use super::{Incoming, read_hello, refuse, run_session};
 use crate::ingest::BadMessageWindow;
 use crate::metrics;
 use crate::protocol::{ServerMessage, close};
-use crate::room::{Room, ViewMode};
+use crate::render::ViewRequest;
+use crate::room::Room;
 use crate::server::AppState;
 
 /// Runs one viewer socket to its end.
@@ -26,17 +29,23 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
         let message = format!("room {}: this room is private; the view token is missing or wrong", room.name());
         return refuse(socket, &app, close::POLICY, "bad_token", message).await;
     }
-    let Some(mode) = ViewMode::parse(hello.mode.as_deref()) else {
-        let message = format!("room {}: mode '{}': expected fap", room.name(), hello.mode.unwrap_or_default());
-        return refuse(socket, &app, close::POLICY, "bad_mode", message).await;
+    let request = match ViewRequest::from_hello(&hello, &app.limits) {
+        Ok(r) => r,
+        Err(e) => return refuse(socket, &app, close::POLICY, "bad_mode", format!("room {}: {e}", room.name())).await,
     };
-    let receiver = match room.join_viewer(mode) {
+    if request.render.is_some() && !app.renders.can_render() {
+        let message =
+            format!("room {}: hello field 'mode': this server has no face to render with; use fap", room.name());
+        return refuse(socket, &app, close::POLICY, "bad_mode", message).await;
+    }
+    let receiver = match room.join_viewer(request.mode) {
         Ok(r) => r,
         Err(e) => return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await,
     };
     tracing::debug!(room = room.name(), %peer, "viewer joined");
     metrics::inc(&app.metrics.viewers);
     let queue = receiver.queue().clone();
+    let following = request.render.map(|settings| app.renders.follow(room.clone(), settings, queue.clone()));
     let mut bad = BadMessageWindow::new(app.limits.max_bad_frames, app.limits.bad_frame_window());
     let refused = format!("room {}: viewers only watch; join as a participant to publish", room.name());
     run_session(socket, &app, queue.clone(), |_: Incoming| {
@@ -48,6 +57,7 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
         }
     })
     .await;
+    drop(following);
     drop(receiver);
     metrics::dec(&app.metrics.viewers);
     tracing::debug!(room = room.name(), %peer, "viewer left");

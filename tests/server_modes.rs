@@ -1,0 +1,400 @@
+//! End-to-end tests of the rendered viewer modes (`texture`, `frame`) on loopback: a real server
+//! in-process with the synthetic test face, a participant publishing through `facecast-client`,
+//! and viewers on raw WebSockets reading the image data frames of `docs/protocol.md`. Images are
+//! decoded with `image`. Every wait is bounded; sizes are small so that the unoptimised test
+//! build draws fast.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use facecast_client::http::{create_room, request};
+use facecast_client::{Event, ParticipantClient, ViewerClient};
+use facecast_server::render::{ImageFormat, ImageHeader, ImageKind, split_image_frame};
+use facecast_server::{Config, Faces, Limits, Server};
+use fap_codec::{FapFrame, FrameRate};
+use futures_util::{SinkExt, StreamExt};
+use peri_engine::Face;
+use tokio::net::TcpStream;
+use tokio::sync::oneshot;
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
+
+const FPS: FrameRate = FrameRate::per_second(25);
+const PATIENCE: Duration = Duration::from_secs(30);
+
+struct TestServer {
+    url: String,
+    metrics: Arc<facecast_server::metrics::Metrics>,
+    stop: Option<oneshot::Sender<()>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+fn synthetic_face() -> Arc<Face> {
+    Arc::new(Face::load_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/faces/synthetic")).unwrap())
+}
+
+impl TestServer {
+    async fn start() -> TestServer {
+        let limits = Limits { max_fps: 100_000, ..Limits::default() };
+        let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, limits, ..Config::default() };
+        let server = Server::bind_with_faces(config, Faces::single("default", synthetic_face())).await.unwrap();
+        let url = format!("http://{}", server.local_addr());
+        let metrics = server.metrics();
+        let (stop, stopped) = oneshot::channel::<()>();
+        let task = tokio::spawn(async move {
+            server
+                .run(async move {
+                    let _ = stopped.await;
+                })
+                .await
+                .unwrap();
+        });
+        TestServer { url, metrics, stop: Some(stop), task }
+    }
+
+    fn rendered(&self) -> u64 {
+        self.metrics.frames_rendered.load(Ordering::Relaxed)
+    }
+
+    fn composed(&self) -> u64 {
+        self.metrics.textures_composed.load(Ordering::Relaxed)
+    }
+
+    fn renderers(&self) -> u64 {
+        self.metrics.renderers.load(Ordering::Relaxed)
+    }
+
+    async fn stop(mut self) {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        tokio::time::timeout(PATIENCE, self.task).await.expect("server stops").unwrap();
+    }
+}
+
+async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
+    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
+}
+
+async fn until(what: &str, mut done: impl FnMut() -> bool) {
+    within(what, async {
+        while !done() {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    })
+    .await;
+}
+
+/// A viewer on a raw socket, to read image data frames.
+struct RawViewer {
+    ws: WebSocketStream<MaybeTlsStream<TcpStream>>,
+    /// Packet data frames seen (tag other than 0).
+    packets: usize,
+}
+
+#[derive(Debug)]
+struct Image {
+    header: ImageHeader,
+    bytes: Vec<u8>,
+}
+
+impl Image {
+    fn decode(&self) -> image::RgbImage {
+        let format = match self.header.format {
+            ImageFormat::Jpeg => image::ImageFormat::Jpeg,
+            ImageFormat::Webp => image::ImageFormat::WebP,
+            ImageFormat::Png => image::ImageFormat::Png,
+        };
+        image::load_from_memory_with_format(&self.bytes, format).expect("the image decodes").to_rgb8()
+    }
+}
+
+impl RawViewer {
+    async fn connect(url: &str, room: &str, hello: &str) -> RawViewer {
+        let socket = format!("{}/ws/{room}/view", url.replace("http", "ws"));
+        let (mut ws, _) = within("connect", tokio_tungstenite::connect_async(socket)).await.unwrap();
+        ws.send(Message::text(hello)).await.unwrap();
+        let mut viewer = RawViewer { ws, packets: 0 };
+        match viewer.next().await {
+            Message::Text(t) => assert!(t.starts_with(r#"{"type":"room""#), "expected the room, found {t}"),
+            other => panic!("expected the room message, found {other:?}"),
+        }
+        viewer
+    }
+
+    async fn next(&mut self) -> Message {
+        within("a message", self.ws.next()).await.expect("the socket is open").unwrap()
+    }
+
+    /// The next image, counting the packets and skipping control messages on the way.
+    async fn image(&mut self) -> Image {
+        loop {
+            match self.next().await {
+                Message::Binary(b) => match split_image_frame(&b).unwrap() {
+                    Some((header, bytes)) => return Image { header, bytes: bytes.to_vec() },
+                    None => self.packets += 1,
+                },
+                Message::Text(t) => assert!(!t.contains(r#""type":"error""#), "{t}"),
+                Message::Close(c) => panic!("closed: {c:?}"),
+                _ => {}
+            }
+        }
+    }
+
+    /// Images until one of frame `number` (or later), which it returns.
+    async fn image_of(&mut self, number: u32) -> Image {
+        loop {
+            let image = self.image().await;
+            if image.header.frame >= number {
+                return image;
+            }
+        }
+    }
+
+    async fn close(mut self) {
+        let _ = self.ws.close(None).await;
+        let _ = tokio::time::timeout(Duration::from_secs(2), async { while self.ws.next().await.is_some() {} }).await;
+    }
+}
+
+fn own_stream(client: &ParticipantClient) -> u32 {
+    match &client.joined {
+        Event::Room { you: Some(id), .. } => *id,
+        other => panic!("expected the room message with our stream, found {other:?}"),
+    }
+}
+
+fn neutral(n: u32) -> FapFrame {
+    FapFrame { number: n, time_us: u64::from(n) * 40_000, ..FapFrame::default() }
+}
+
+/// Frame `n` of a smile growing with `step` (lip corners, cheeks: the mouth moves and the
+/// dimple PERIs show).
+fn smile(n: u32, step: i32) -> FapFrame {
+    let mut f = neutral(n);
+    for (fap, v) in [(41, 80), (42, 80), (53, 60), (54, 60), (59, 110), (60, 110)] {
+        f.set(fap, v * step / 4);
+    }
+    f
+}
+
+/// Frame `n` of a frown growing with `step` (brows down and together: the glabella PERI shows).
+fn frown(n: u32, step: i32) -> FapFrame {
+    let mut f = neutral(n);
+    for (fap, v) in [(31, -80), (32, -80), (37, 80), (38, 80)] {
+        f.set(fap, v * step / 4);
+    }
+    f
+}
+
+fn mean_difference(a: &[u8], b: &[u8]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| f64::from(x.abs_diff(*y))).sum::<f64>() / a.len() as f64
+}
+
+/// Two `frame` viewers with the same settings share one renderer and get identical bytes; the
+/// images decode at the asked size and change as the FAPs do; another size is another renderer.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn frame_viewers_share_rendered_images_that_follow_the_faps() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("frames"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "frames", "ada", &room.token, None, FPS).await.unwrap();
+    let ada_id = own_stream(&ada);
+    let hello = r#"{"type":"hello","mode":"frame","size":64}"#;
+    let mut a = RawViewer::connect(&server.url, "frames", hello).await;
+    let mut b = RawViewer::connect(&server.url, "frames", hello).await;
+    for n in 0..5 {
+        ada.send_frame(&neutral(n)).await.unwrap();
+    }
+    let (a4, b4) = (a.image_of(4).await, b.image_of(4).await);
+    assert_eq!(a4.header.frame, 4, "the last frame sent is always drawn");
+    assert_eq!((a4.header.stream, a4.header.kind, a4.header.format), (ada_id, ImageKind::Frame, ImageFormat::Jpeg));
+    assert_eq!(a4.header.rect, [0, 0, 64, 64]);
+    assert_eq!(a4.bytes, b4.bytes, "rendered once: the same bytes for both");
+    assert_eq!(server.renderers(), 1, "one renderer for one stream and setting");
+    let still = a4.decode();
+    assert_eq!(still.dimensions(), (64, 64));
+    for (n, step) in (5..10).zip(1..) {
+        ada.send_frame(&smile(n, step)).await.unwrap();
+    }
+    let (a9, b9) = (a.image_of(9).await, b.image_of(9).await);
+    assert_eq!((a9.header.frame, b9.header.frame), (9, 9));
+    assert_eq!(a9.bytes, b9.bytes);
+    let smiling = a9.decode();
+    let moved = mean_difference(still.as_raw(), smiling.as_raw());
+    assert!(moved > 0.5, "the smile shows in the frame (mean difference {moved:.2})");
+    // Nine frames and two joins, drawn once for both viewers: never one draw per viewer and frame.
+    assert!(server.rendered() <= 12, "{} frames drawn", server.rendered());
+    // Another setting is another renderer; WebP decodes too.
+    let mut c =
+        RawViewer::connect(&server.url, "frames", r#"{"type":"hello","mode":"frame","size":32,"format":"webp"}"#).await;
+    let c9 = c.image_of(9).await;
+    assert_eq!((c9.header.format, c9.decode().dimensions()), (ImageFormat::Webp, (32, 32)));
+    assert_eq!(server.renderers(), 2);
+    for v in [a, b, c] {
+        v.close().await;
+    }
+    ada.close().await;
+    until("the renderers stop", || server.renderers() == 0).await;
+    server.stop().await;
+}
+
+/// A `texture` viewer gets the stream's packets, the whole composed texture once, then only the
+/// rectangles that change, at their places; applying them changes the texture where the PERI is.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_texture_viewer_gets_the_texture_then_changed_rectangles() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("textures"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "textures", "ada", &room.token, None, FPS).await.unwrap();
+    let ada_id = own_stream(&ada);
+    let mut v =
+        RawViewer::connect(&server.url, "textures", r#"{"type":"hello","mode":"texture","format":"png"}"#).await;
+    for n in 0..5 {
+        ada.send_frame(&neutral(n)).await.unwrap();
+    }
+    let key = v.image().await;
+    assert_eq!((key.header.stream, key.header.kind), (ada_id, ImageKind::TextureKey));
+    let mut texture = key.decode();
+    let (w, h) = texture.dimensions();
+    assert_eq!(key.header.rect, [0, 0, w as u16, h as u16]);
+    let before = texture.clone();
+    for (n, step) in (5..10).zip(1..) {
+        ada.send_frame(&frown(n, step)).await.unwrap();
+    }
+    let mut patched = 0;
+    loop {
+        let patch = v.image().await;
+        assert_eq!(patch.header.kind, ImageKind::TexturePatch, "{:?}", patch.header);
+        assert!(patch.header.frame >= 5, "a neutral frame changes nothing: {:?}", patch.header);
+        let [x, y, pw, ph] = patch.header.rect.map(u32::from);
+        assert!(x + pw <= w && y + ph <= h, "{:?} inside {w}x{h}", patch.header.rect);
+        let pixels = patch.decode();
+        assert_eq!(pixels.dimensions(), (pw, ph));
+        image::imageops::replace(&mut texture, &pixels, i64::from(x), i64::from(y));
+        patched += 1;
+        if patch.header.frame == 9 {
+            break;
+        }
+    }
+    let changed = mean_difference(before.as_raw(), texture.as_raw());
+    assert!(changed > 0.0, "the frown's PERI changed the texture ({patched} patches)");
+    assert!(v.packets >= 1, "the stream's packets come beside the images, for geometry");
+    assert!(server.composed() >= 2);
+    v.close().await;
+    ada.close().await;
+    server.stop().await;
+}
+
+async fn metric(url: &str, name: &str) -> u64 {
+    let (status, text) = request(url, "GET", "/metrics", "").await.unwrap();
+    assert_eq!(status, 200);
+    let line = text.lines().find(|l| l.split(' ').next() == Some(name)).unwrap_or_else(|| panic!("{name} in {text}"));
+    line.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+async fn relay(ada: &mut ParticipantClient, fap: &mut ViewerClient, frames: std::ops::Range<u32>) {
+    let last = frames.end - 1;
+    for n in frames {
+        ada.send_frame(&smile(n, (n % 5) as i32)).await.unwrap();
+    }
+    within("the fap viewer has them", async {
+        loop {
+            if let Some(Event::Frame { frame, .. }) = fap.next_event().await
+                && frame.number == last
+            {
+                break;
+            }
+        }
+    })
+    .await;
+}
+
+/// Nothing is drawn while nobody watches a rendered mode, and drawing stops when the last
+/// rendered viewer leaves (`facecast_frames_rendered_total` in `/metrics`).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn nothing_renders_while_nobody_watches() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("idle"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "idle", "ada", &room.token, None, FPS).await.unwrap();
+    let mut fap = ViewerClient::connect(&server.url, "idle", None).await.unwrap();
+    relay(&mut ada, &mut fap, 0..10).await;
+    assert_eq!(metric(&server.url, "facecast_frames_rendered_total").await, 0);
+    assert_eq!(metric(&server.url, "facecast_textures_composed_total").await, 0);
+    assert_eq!(metric(&server.url, "facecast_renderers").await, 0);
+    let mut watcher = RawViewer::connect(&server.url, "idle", r#"{"type":"hello","mode":"frame","size":32}"#).await;
+    assert_eq!(watcher.image().await.header.frame, 9, "a new viewer sees the current state at once");
+    assert!(metric(&server.url, "facecast_frames_rendered_total").await >= 1);
+    watcher.close().await;
+    until("the renderer stops", || server.renderers() == 0).await;
+    let drawn = server.rendered();
+    relay(&mut ada, &mut fap, 10..30).await;
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(metric(&server.url, "facecast_frames_rendered_total").await, drawn, "nobody watches: no drawing");
+    ada.close().await;
+    fap.close().await;
+    server.stop().await;
+}
+
+/// A `frame` viewer that stops reading, at a size that draws slowly, delays neither the
+/// publisher nor a `fap` viewer: every frame reaches the fap viewer promptly, the renderer skips
+/// to the latest frame instead of queueing, and the stalled viewer's queue stays bounded.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_frame_viewer_delays_no_fap_viewer() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("slow"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "slow", "ada", &room.token, None, FPS).await.unwrap();
+    let mut fap = ViewerClient::connect(&server.url, "slow", None).await.unwrap();
+    // Asks for 512² at 30 fps, then never reads again.
+    let stalled =
+        RawViewer::connect(&server.url, "slow", r#"{"type":"hello","mode":"frame","size":512,"fps":30}"#).await;
+    ada.send_frame(&neutral(0)).await.unwrap();
+    until("the renderer draws", || server.rendered() >= 1).await;
+    let count = 100u32;
+    let mut worst = Duration::ZERO;
+    for n in 1..=count {
+        let sent = Instant::now();
+        ada.send_frame(&smile(n, (n % 5) as i32)).await.unwrap();
+        loop {
+            match within("the fap viewer's frame", fap.next_event()).await {
+                Some(Event::Frame { frame, .. }) if frame.number == n => break,
+                Some(Event::Frame { .. }) => {}
+                Some(Event::Error { message, .. }) => panic!("{message}"),
+                _ => {}
+            }
+        }
+        worst = worst.max(sent.elapsed());
+    }
+    let drawn = server.rendered();
+    eprintln!("fap viewer: worst delivery {worst:?} for {count} frames; the renderer drew {drawn}");
+    assert!(worst < Duration::from_millis(500), "a fap frame took {worst:?}");
+    assert!(drawn < u64::from(count), "the renderer skips to the latest frame ({drawn} drawn)");
+    stalled.close().await;
+    ada.close().await;
+    fap.close().await;
+    server.stop().await;
+}
+
+/// A viewer asking for what the server does not offer is told which field, and closed with 1008.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bad_mode_or_size_is_refused_naming_the_field() {
+    let server = TestServer::start().await;
+    create_room(&server.url, Some("strict"), false).await.unwrap();
+    for (hello, field) in [
+        (r#"{"type":"hello","mode":"movie"}"#, "'mode'"),
+        (r#"{"type":"hello","mode":"frame","size":100000}"#, "'size'"),
+        (r#"{"type":"hello","mode":"frame","fps":1000}"#, "'fps'"),
+        (r#"{"type":"hello","mode":"texture","format":"bmp"}"#, "'format'"),
+    ] {
+        let socket = format!("{}/ws/strict/view", server.url.replace("http", "ws"));
+        let (mut ws, _) = tokio_tungstenite::connect_async(socket).await.unwrap();
+        ws.send(Message::text(hello)).await.unwrap();
+        let Some(Ok(Message::Text(error))) = within("the error", ws.next()).await else { panic!("an error first") };
+        assert!(error.contains(r#""code":"bad_mode""#) && error.contains(field), "{hello}: {error}");
+        match within("the close", ws.next()).await {
+            Some(Ok(Message::Close(Some(frame)))) => assert_eq!(u16::from(frame.code), 1008, "{hello}"),
+            other => panic!("{hello}: expected a close, found {other:?}"),
+        }
+    }
+    server.stop().await;
+}
