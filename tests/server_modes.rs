@@ -398,3 +398,53 @@ async fn a_bad_mode_or_size_is_refused_naming_the_field() {
     }
     server.stop().await;
 }
+
+/// A plain HTTP GET: the status and the body's bytes.
+async fn get_bytes(url: &str, path: &str) -> (u16, Vec<u8>) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let addr = url.trim_start_matches("http://");
+    let mut tcp = TcpStream::connect(addr).await.unwrap();
+    let head = format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
+    tcp.write_all(head.as_bytes()).await.unwrap();
+    let mut raw = Vec::new();
+    within("the response", tcp.read_to_end(&mut raw)).await.unwrap();
+    let split = raw.windows(4).position(|w| w == b"\r\n\r\n").expect("a header");
+    let status_line = String::from_utf8_lossy(&raw[..split]).lines().next().unwrap().to_owned();
+    let status = status_line.split(' ').nth(1).unwrap().parse().unwrap();
+    let head = String::from_utf8_lossy(&raw[..split]).to_ascii_lowercase();
+    assert!(!head.contains("transfer-encoding: chunked"), "a sized body: {head}");
+    (status, raw[split + 4..].to_vec())
+}
+
+/// The face models' assets: a summary, the deformation basis as `docs/basis-format.md` bytes
+/// (the very basis the engine makes), the mesh, and the texture as a JPEG of its size.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_model_assets_are_served_in_binary() {
+    let server = TestServer::start().await;
+    let face = synthetic_face();
+    let (status, list) = request(&server.url, "GET", "/api/models", "").await.unwrap();
+    assert_eq!(status, 200);
+    let list: serde_json::Value = serde_json::from_str(&list).unwrap();
+    assert_eq!(list[0]["model"], "default");
+    assert_eq!(list[0]["positions"], face.model.mesh.positions.len());
+    assert_eq!(list[0]["peris"].as_array().unwrap().len(), face.peris.len());
+    assert_eq!(list[0]["assets"]["basis"], "/api/models/default/basis");
+    let (status, basis) = get_bytes(&server.url, "/api/models/default/basis").await;
+    assert_eq!(status, 200);
+    assert_eq!(peri_engine::DeformationBasis::from_bytes(&basis).unwrap(), face.basis().unwrap());
+    let (status, mesh) = get_bytes(&server.url, "/api/models/default/mesh").await;
+    assert_eq!(status, 200);
+    assert_eq!(&mesh[..6], b"FCMS\x01\x00");
+    let positions = u32::from_le_bytes(mesh[8..12].try_into().unwrap()) as usize;
+    assert_eq!(positions, face.model.mesh.positions.len());
+    let m = &face.model.mesh;
+    assert_eq!(mesh.len(), 8 + 12 + 12 * (m.positions.len() + m.vertices.len() + m.triangles.len()));
+    let (status, texture) = get_bytes(&server.url, "/api/models/default/texture").await;
+    assert_eq!(status, 200);
+    let decoded = image::load_from_memory_with_format(&texture, image::ImageFormat::Jpeg).unwrap();
+    assert_eq!((decoded.width(), decoded.height()), (face.texture.width(), face.texture.height()));
+    for path in ["/api/models/nobody", "/api/models/nobody/basis", "/api/models/default/hair"] {
+        assert_eq!(get_bytes(&server.url, path).await.0, 404, "{path}");
+    }
+    server.stop().await;
+}

@@ -35,6 +35,11 @@ impl Faces {
         self.faces.get(name)
     }
 
+    /// The names, in order.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.faces.keys().map(String::as_str)
+    }
+
     /// Whether there is none.
     pub fn is_empty(&self) -> bool {
         self.faces.is_empty()

@@ -12,6 +12,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use serde::{Deserialize, Serialize};
 
+use crate::model_assets::Asset;
 use crate::protocol::ServerMessage;
 use crate::room::Room;
 use crate::rooms::CreateError;
@@ -25,6 +26,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/healthz", get(|| async { "ok\n" }))
         .route("/metrics", get(metrics))
         .route("/api/rooms", get(list_rooms).post(create_room))
+        .route("/api/models", get(list_models))
+        .route("/api/models/{model}", get(model_summary))
+        .route("/api/models/{model}/{asset}", get(model_asset))
         .route("/ws/{room}/participant", get(participant_socket))
         .route("/ws/{room}/view", get(viewer_socket))
         .with_state(state)
@@ -42,6 +46,38 @@ async fn metrics(State(app): State<Arc<AppState>>) -> Response {
 
 async fn list_rooms(State(app): State<Arc<AppState>>) -> Response {
     Json(app.rooms.list_public()).into_response()
+}
+
+async fn list_models(State(app): State<Arc<AppState>>) -> Response {
+    let summaries: Vec<_> = app.assets.names().iter().filter_map(|m| app.assets.summary(m)).collect();
+    Json(summaries).into_response()
+}
+
+fn no_model(model: &str) -> Response {
+    json_error(StatusCode::NOT_FOUND, "no_model", format!("model {model}: the server has no such face"))
+}
+
+async fn model_summary(State(app): State<Arc<AppState>>, Path(model): Path<String>) -> Response {
+    match app.assets.summary(&model) {
+        Some(summary) => Json(summary).into_response(),
+        None => no_model(&model),
+    }
+}
+
+async fn model_asset(State(app): State<Arc<AppState>>, Path((model, asset)): Path<(String, String)>) -> Response {
+    let Some(kind) = Asset::parse(&asset) else {
+        let message = format!("model {model}: asset '{asset}': expected basis, mesh or texture");
+        return json_error(StatusCode::NOT_FOUND, "no_asset", message);
+    };
+    let assets = app.assets.clone();
+    let name = model.clone();
+    // The first request per model makes its assets (the basis, a JPEG): off the async threads.
+    match tokio::task::spawn_blocking(move || assets.bytes(&name, kind)).await {
+        Ok(Some(Ok(bytes))) => ([(header::CONTENT_TYPE, kind.content_type())], bytes).into_response(),
+        Ok(Some(Err(e))) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e),
+        Ok(None) => no_model(&model),
+        Err(e) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", format!("model {model}: {e}")),
+    }
 }
 
 /// `POST /api/rooms` body (all optional).

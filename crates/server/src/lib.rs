@@ -30,6 +30,8 @@
 //!   shared by its viewers and running only while watched, drawing on the blocking pool
 //!   (`render/hub.rs`), the engine's player (`draw.rs`), image encoding (`encode.rs`) and the
 //!   image data frame (`message.rs`). [`faces`]: the face models it draws with.
+//! - [`model_assets`]: the face models' assets for viewers (`GET /api/models/...`): basis, mesh,
+//!   texture, and a JSON summary.
 //! - [`metrics`]: the counters and their Prometheus text.
 //! - [`demo`]: the `demo` room and its three built-in participants.
 //!
@@ -44,6 +46,7 @@ pub mod faces;
 pub mod http;
 pub mod ingest;
 pub mod metrics;
+pub mod model_assets;
 pub mod protocol;
 pub mod receiver;
 pub mod render;

@@ -24,6 +24,7 @@ use crate::auth::{OriginPolicy, Token};
 use crate::config::{Config, Limits};
 use crate::faces::Faces;
 use crate::metrics::{self, Metrics};
+use crate::model_assets::ModelAssets;
 use crate::protocol::close;
 use crate::render::RenderHub;
 use crate::rooms::{CreateError, Rooms};
@@ -47,6 +48,8 @@ pub struct AppState {
     pub shutdown: Shutdown,
     /// The renderers of the `texture` and `frame` viewer modes.
     pub renders: Arc<RenderHub>,
+    /// The face models' assets for viewers.
+    pub assets: Arc<ModelAssets>,
 }
 
 /// Why the server could not start.
@@ -106,9 +109,10 @@ impl Server {
         } else {
             None
         };
+        let assets = Arc::new(ModelAssets::new(faces.clone(), limits.jpeg_quality));
         let renders = Arc::new(RenderHub::new(faces, limits.clone(), metrics.clone()));
         let shutdown = trigger.subscribe();
-        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown, renders });
+        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown, renders, assets });
         Ok(Server { listener, state, trigger, demo_token })
     }
 
