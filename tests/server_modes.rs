@@ -448,3 +448,32 @@ async fn the_model_assets_are_served_in_binary() {
     }
     server.stop().await;
 }
+
+/// A `frame` viewer's `fps` paces the renderer: a 25 fps stream watched at 5 fps is drawn about
+/// five times a second, each time its newest frame.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_frame_viewer_gets_the_rate_it_asked_for() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("paced"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "paced", "ada", &room.token, None, FPS).await.unwrap();
+    let mut v = RawViewer::connect(&server.url, "paced", r#"{"type":"hello","mode":"frame","size":32,"fps":5}"#).await;
+    ada.send_frame(&neutral(0)).await.unwrap();
+    assert_eq!(v.image().await.header.frame, 0);
+    let start = Instant::now();
+    let frames = 25u32;
+    for n in 1..=frames {
+        ada.send_frame(&smile(n, (n % 5) as i32)).await.unwrap();
+        tokio::time::sleep_until((start + Duration::from_millis(40) * n).into()).await;
+    }
+    let mut numbers = Vec::new();
+    while numbers.last() != Some(&frames) {
+        numbers.push(v.image().await.header.frame);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    // 5 a second over about a second, give or take the first and last.
+    assert!((3..=8).contains(&numbers.len()), "{} images in {seconds:.2} s: {numbers:?}", numbers.len());
+    assert!(numbers.windows(2).all(|w| w[1] > w[0]), "rising, skipping: {numbers:?}");
+    v.close().await;
+    ada.close().await;
+    server.stop().await;
+}
