@@ -363,3 +363,74 @@ impl RenderHub {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::Ordering;
+
+    use fap_codec::{FapFrame, FrameRate};
+
+    use super::*;
+    use crate::auth::Token;
+    use crate::receiver::Outgoing;
+    use crate::render::{ImageFormat, split_image_frame};
+    use crate::room::ViewMode;
+
+    fn face() -> Arc<Face> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/synthetic");
+        Arc::new(Face::load_dir(dir).unwrap())
+    }
+
+    async fn until(what: &str, done: impl Fn() -> bool) {
+        let waited = tokio::time::timeout(Duration::from_secs(20), async {
+            while !done() {
+                tokio::time::sleep(Duration::from_millis(2)).await;
+            }
+        });
+        waited.await.unwrap_or_else(|_| panic!("timed out: {what}"));
+    }
+
+    /// A `frame` viewer that never reads holds at most `render_queue_images` images, the newest
+    /// last; the publisher's call returns at once however busy the renderer is; the renderer
+    /// retires when the viewer goes.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_stalled_frame_viewer_holds_a_bounded_queue_of_the_newest_images() {
+        let limits = Arc::new(Limits { render_queue_images: 4, max_render_fps: 1000, ..Limits::default() });
+        let metrics = Arc::new(Metrics::default());
+        let hub = Arc::new(RenderHub::new(Faces::single("default", face()), limits.clone(), metrics.clone()));
+        let room = Arc::new(Room::new("r".into(), Token::from_secret("j"), None, limits, metrics.clone()));
+        let ada = room.join_participant("ada", "default").unwrap();
+        let viewer = room.join_viewer(ViewMode::Frame).unwrap();
+        let settings =
+            RenderSettings { mode: RenderMode::Frame { size: 16, fps: Some(1000) }, format: ImageFormat::Jpeg };
+        let following = hub.follow(room.clone(), settings, viewer.queue().clone());
+        until("subscribed", || hub.running() == 1).await;
+        let fps = FrameRate::per_second(25);
+        let mut slowest = Duration::ZERO;
+        for n in 0..30u32 {
+            let mut frame = FapFrame { number: n, time_us: u64::from(n) * 40_000, ..FapFrame::default() };
+            frame.set(3, 40 * n as i32);
+            let start = std::time::Instant::now();
+            ada.publisher.publish(&frame, fps).unwrap();
+            slowest = slowest.max(start.elapsed());
+            until("drawn", || metrics.frames_rendered.load(Ordering::Relaxed) > u64::from(n)).await;
+        }
+        assert!(slowest < Duration::from_millis(100), "a publish took {slowest:?}");
+        let queue = viewer.queue();
+        assert!(queue.high_water() <= 4, "{}", queue.high_water());
+        assert!(queue.dropped() > 0);
+        let mut out = Vec::new();
+        queue.next_batch(&mut out, 100).await.unwrap();
+        let frames: Vec<u32> = out
+            .iter()
+            .filter_map(|o| match o {
+                Outgoing::Data(b) => Some(split_image_frame(b).unwrap().unwrap().0.frame),
+                Outgoing::Control(_) => None,
+            })
+            .collect();
+        assert_eq!(frames.last(), Some(&29), "the newest image is kept: {frames:?}");
+        drop(following);
+        until("the renderer retires", || metrics.renderers.load(Ordering::Relaxed) == 0).await;
+        assert_eq!(hub.running(), 0);
+    }
+}
