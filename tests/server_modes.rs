@@ -443,7 +443,22 @@ async fn the_model_assets_are_served_in_binary() {
     assert_eq!(status, 200);
     let decoded = image::load_from_memory_with_format(&texture, image::ImageFormat::Jpeg).unwrap();
     assert_eq!((decoded.width(), decoded.height()), (face.texture.width(), face.texture.height()));
-    for path in ["/api/models/nobody", "/api/models/nobody/basis", "/api/models/default/hair"] {
+    // Each PERI's ratio images, as the face folder stores them (16-bit grey PNG of log ratios).
+    for (i, p) in face.peris.iter().enumerate() {
+        let listed = &list[0]["peris"][i];
+        assert_eq!(listed["name"], p.peri.name.as_str());
+        let (status, png) = get_bytes(&server.url, listed["front"].as_str().unwrap()).await;
+        assert_eq!(status, 200);
+        assert_eq!(peri_engine::face::ratio_png::decode(&png).unwrap(), p.peri.front);
+        assert_eq!(listed["side"].is_string(), p.peri.side.is_some());
+    }
+    for path in [
+        "/api/models/nobody",
+        "/api/models/nobody/basis",
+        "/api/models/default/hair",
+        "/api/models/default/peris/nothing/front",
+        "/api/models/default/peris/glabella/top",
+    ] {
         assert_eq!(get_bytes(&server.url, path).await.0, 404, "{path}");
     }
     server.stop().await;

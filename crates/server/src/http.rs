@@ -12,7 +12,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use serde::{Deserialize, Serialize};
 
-use crate::model_assets::Asset;
+use crate::model_assets::{Asset, PeriView};
 use crate::protocol::ServerMessage;
 use crate::room::Room;
 use crate::rooms::CreateError;
@@ -29,6 +29,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/api/models", get(list_models))
         .route("/api/models/{model}", get(model_summary))
         .route("/api/models/{model}/{asset}", get(model_asset))
+        .route("/api/models/{model}/peris/{peri}/{view}", get(peri_image))
         .route("/ws/{room}/participant", get(participant_socket))
         .route("/ws/{room}/view", get(viewer_socket))
         .with_state(state)
@@ -76,6 +77,26 @@ async fn model_asset(State(app): State<Arc<AppState>>, Path((model, asset)): Pat
         Ok(Some(Ok(bytes))) => ([(header::CONTENT_TYPE, kind.content_type())], bytes).into_response(),
         Ok(Some(Err(e))) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e),
         Ok(None) => no_model(&model),
+        Err(e) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", format!("model {model}: {e}")),
+    }
+}
+
+async fn peri_image(
+    State(app): State<Arc<AppState>>,
+    Path((model, peri, view)): Path<(String, String, String)>,
+) -> Response {
+    let Some(which) = PeriView::parse(&view) else {
+        let message = format!("model {model}, PERI {peri}: '{view}': expected front or side");
+        return json_error(StatusCode::NOT_FOUND, "no_asset", message);
+    };
+    let assets = app.assets.clone();
+    let (m, p) = (model.clone(), peri.clone());
+    match tokio::task::spawn_blocking(move || assets.peri_png(&m, &p, which)).await {
+        Ok(Some(png)) => ([(header::CONTENT_TYPE, "image/png")], png).into_response(),
+        Ok(None) => {
+            let message = format!("model {model}: no PERI '{peri}' with a {view} view");
+            json_error(StatusCode::NOT_FOUND, "no_asset", message)
+        }
         Err(e) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", format!("model {model}: {e}")),
     }
 }

@@ -56,6 +56,35 @@ pub struct PeriSummary {
     pub rect: [u32; 4],
     /// The FAPs that drive it.
     pub faps: Vec<u8>,
+    /// For each of `faps`, +1 or -1: the direction that makes the expression stronger.
+    pub signs: Vec<f32>,
+    /// The value of F (the mean of the signed FAPs) at which the full ratio shows.
+    pub fmax: f32,
+    /// Its frontal ratio image (`docs/model-format.md` §4: 16-bit grey PNG of log ratios).
+    pub front: String,
+    /// Its side-view ratio image, if it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side: Option<String>,
+}
+
+/// Which of a PERI's ratio images.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeriView {
+    /// The frontal one.
+    Front,
+    /// The side view.
+    Side,
+}
+
+impl PeriView {
+    /// The view a path names.
+    pub fn parse(name: &str) -> Option<PeriView> {
+        match name {
+            "front" => Some(PeriView::Front),
+            "side" => Some(PeriView::Side),
+            _ => None,
+        }
+    }
 }
 
 /// `GET /api/models/{name}`.
@@ -151,10 +180,15 @@ impl ModelAssets {
                 .iter()
                 .map(|p| {
                     let Rect { x, y, width, height } = p.peri.rect;
+                    let url = |view: &str| format!("/api/models/{model}/peris/{}/{view}", p.peri.name);
                     PeriSummary {
                         name: p.peri.name.clone(),
                         rect: [x, y, width, height],
                         faps: p.peri.driving.iter().map(|d| d.fap).collect(),
+                        signs: p.peri.driving.iter().map(|d| d.sign).collect(),
+                        fmax: p.peri.fmax,
+                        front: url("front"),
+                        side: p.peri.side.as_ref().map(|_| url("side")),
                     }
                 })
                 .collect(),
@@ -173,6 +207,19 @@ impl ModelAssets {
             Asset::Mesh => m.mesh.clone(),
             Asset::Texture => m.texture.clone(),
         }))
+    }
+}
+
+impl ModelAssets {
+    /// One PERI's ratio image as a 16-bit grey PNG (`None`: no such model, PERI or view).
+    pub fn peri_png(&self, model: &str, peri: &str, view: PeriView) -> Option<Vec<u8>> {
+        let face = self.faces.get(model)?;
+        let p = face.peris.iter().find(|p| p.peri.name == peri)?;
+        let ratio = match view {
+            PeriView::Front => &p.peri.front,
+            PeriView::Side => p.peri.side.as_ref()?,
+        };
+        Some(peri_engine::face::ratio_png::encode(ratio))
     }
 }
 
