@@ -24,6 +24,9 @@ pub struct Config {
     pub admin_token: Option<String>,
     /// The face models participants may choose, by name; the first is the default.
     pub models: Vec<String>,
+    /// Where publish sessions are recorded as `.fcs` files, and the only folder replays read
+    /// from (`--record-dir`). `None`: nothing is recorded and replay is off.
+    pub record_dir: Option<std::path::PathBuf>,
     /// The limits.
     pub limits: Limits,
 }
@@ -36,6 +39,7 @@ impl Default for Config {
             allowed_origins: Vec::new(),
             admin_token: None,
             models: vec!["default".to_owned()],
+            record_dir: None,
             limits: Limits::default(),
         }
     }
@@ -83,6 +87,14 @@ pub struct Limits {
     /// kernel's autotuning, which may grow to megabytes for a viewer that stops reading; a fixed
     /// size bounds that memory (FAP streams need little: a few kbit/s each).
     pub socket_send_buffer_bytes: Option<u32>,
+    /// A recording stops (the session goes on) when its file would pass this size.
+    pub max_recording_bytes: u64,
+    /// A recording stops (the session goes on) after this many seconds.
+    pub max_recording_secs: u64,
+    /// Recordings larger than this are not replayed (a replay reads its file into memory).
+    pub max_replay_file_bytes: u64,
+    /// Replays playing at once, all rooms together.
+    pub max_replays: usize,
 }
 
 impl Default for Limits {
@@ -106,6 +118,10 @@ impl Default for Limits {
             close_linger_ms: 2_000,
             shutdown_grace_ms: 5_000,
             socket_send_buffer_bytes: None,
+            max_recording_bytes: 256 * 1024 * 1024,
+            max_recording_secs: 4 * 3600,
+            max_replay_file_bytes: 64 * 1024 * 1024,
+            max_replays: 16,
         }
     }
 }

@@ -9,10 +9,11 @@ use axum::extract::ws::WebSocketUpgrade;
 use axum::extract::{ConnectInfo, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use serde::{Deserialize, Serialize};
 
 use crate::protocol::ServerMessage;
+use crate::replay;
 use crate::room::Room;
 use crate::rooms::CreateError;
 use crate::server::{AppState, PeerAddr};
@@ -25,6 +26,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/healthz", get(|| async { "ok\n" }))
         .route("/metrics", get(metrics))
         .route("/api/rooms", get(list_rooms).post(create_room))
+        .route("/api/rooms/{room}/replay", post(start_replay))
         .route("/ws/{room}/participant", get(participant_socket))
         .route("/ws/{room}/view", get(viewer_socket))
         .with_state(state)
@@ -69,8 +71,7 @@ fn json_error(status: StatusCode, code: &str, message: impl Into<String>) -> Res
 
 async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body: axum::body::Bytes) -> Response {
     if let Some(admin) = &app.config.admin_token {
-        let offered =
-            headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "));
+        let offered = bearer(&headers);
         if !offered.is_some_and(|t| crate::auth::Token::from_secret(admin.clone()).matches(t)) {
             return json_error(StatusCode::UNAUTHORIZED, "bad_token", "creating rooms needs the admin token");
         }
@@ -101,6 +102,53 @@ async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body:
             json_error(StatusCode::SERVICE_UNAVAILABLE, "too_many_rooms", e.to_string())
         }
         Err(e @ CreateError::Random(_)) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()),
+    }
+}
+
+fn bearer(headers: &HeaderMap) -> Option<&str> {
+    headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "))
+}
+
+/// `POST /api/rooms/{room}/replay`: the room's join token (or the admin token) as a bearer token,
+/// and a [`replay::ReplayRequest`].
+async fn start_replay(
+    State(app): State<Arc<AppState>>,
+    Path(room): Path<String>,
+    headers: HeaderMap,
+    body: axum::body::Bytes,
+) -> Response {
+    let Some(room) = app.rooms.get(&room) else {
+        return json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist"));
+    };
+    let offered = bearer(&headers);
+    let admin = app
+        .config
+        .admin_token
+        .as_ref()
+        .is_some_and(|a| offered.is_some_and(|t| crate::auth::Token::from_secret(a.clone()).matches(t)));
+    if !admin && !room.check_join_token(offered) {
+        let message = format!("room {}: replaying needs the room's join token (or the admin token)", room.name());
+        return json_error(StatusCode::UNAUTHORIZED, "bad_token", message);
+    }
+    let request: replay::ReplayRequest = match serde_json::from_slice(&body) {
+        Ok(r) => r,
+        Err(e) => return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}")),
+    };
+    match replay::start(&app, &room, request).await {
+        Ok(started) => (StatusCode::ACCEPTED, Json(started)).into_response(),
+        Err(e) => {
+            let status = match &e {
+                replay::ReplayError::Off => StatusCode::FORBIDDEN,
+                replay::ReplayError::BadFile { .. }
+                | replay::ReplayError::BadName(_)
+                | replay::ReplayError::Empty { .. }
+                | replay::ReplayError::Read(_) => StatusCode::BAD_REQUEST,
+                replay::ReplayError::NotFound { .. } => StatusCode::NOT_FOUND,
+                replay::ReplayError::Join(crate::room::JoinError::NameTaken { .. }) => StatusCode::CONFLICT,
+                replay::ReplayError::TooMany(_) | replay::ReplayError::Join(_) => StatusCode::SERVICE_UNAVAILABLE,
+            };
+            json_error(status, e.code(), format!("room {}: {e}", room.name()))
+        }
     }
 }
 

@@ -25,6 +25,10 @@
 //! - [`rooms`]: the registry of rooms and their names; [`room`]: one room's streams and receivers,
 //!   the shared encoded bytes, late joiners' key packets.
 //! - [`receiver`]: one receiver's bounded queue, which skips to the next key packet on overflow.
+//! - [`record`]: `--record-dir`: each publish session written as a `.fcs` file by a writer task
+//!   (whole packets, at least once a second, on the blocking pool), and reading one back.
+//! - [`replay`]: a recording published into a room by a built-in participant at the file's rate,
+//!   once or looping; file names are confined to the record folder.
 //! - [`auth`]: tokens compared in constant time, the Origin allow-list.
 //! - [`metrics`]: the counters and their Prometheus text.
 //! - [`demo`]: the `demo` room and its three built-in participants.
@@ -41,6 +45,8 @@ pub mod ingest;
 pub mod metrics;
 pub mod protocol;
 pub mod receiver;
+pub mod record;
+pub mod replay;
 pub mod room;
 pub mod rooms;
 pub mod server;

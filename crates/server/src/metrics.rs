@@ -33,6 +33,12 @@ pub struct Metrics {
     pub packets_dropped: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
     pub sockets_closed_by_policy: AtomicU64,
+    /// Recordings being written now.
+    pub recordings_open: AtomicU64,
+    /// Packets a recording skipped because its writer fell behind.
+    pub recording_packets_dropped: AtomicU64,
+    /// Replays playing now.
+    pub replays_running: AtomicU64,
 }
 
 /// Adds 1.
@@ -49,7 +55,7 @@ impl Metrics {
     /// The Prometheus text exposition, with what the rooms know added: how many there are, and
     /// the longest data queue any of their receivers has had.
     pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 13] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 16] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -63,6 +69,14 @@ impl Metrics {
             ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
             ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
+            ("recordings_open", "gauge", "recordings being written", &self.recordings_open),
+            (
+                "recording_packets_dropped_total",
+                "counter",
+                "packets recordings skipped",
+                &self.recording_packets_dropped,
+            ),
+            ("replays_running", "gauge", "recorded files being replayed", &self.replays_running),
         ];
         let mut out = String::new();
         for (name, kind, help, value) in rows {

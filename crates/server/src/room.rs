@@ -26,6 +26,7 @@ use crate::config::Limits;
 use crate::metrics::{self, Metrics};
 use crate::protocol::{ServerMessage, StreamId, StreamInfo, data_frame};
 use crate::receiver::{Pushed, ReceiverQueue};
+use crate::record::{RecordSink, SinkState};
 
 /// How a viewer wants its faces. Only `Fap` exists yet; `Texture` and `Frame` (rendered by the
 /// server, once per stream and setting) are the next issue's, and will be fed from the same
@@ -112,6 +113,8 @@ struct Stream {
     joiner_key: Option<(u32, Bytes)>,
     /// When a key packet was last forced for receivers that lost packets.
     last_forced_key: Option<Instant>,
+    /// Where the stream is being recorded (`record.rs`), if it is.
+    recorder: Option<RecordSink>,
 }
 
 impl Stream {
@@ -317,6 +320,7 @@ impl Room {
                 last_frame: None,
                 joiner_key: None,
                 last_forced_key: None,
+                recorder: None,
             },
         );
         let queue = self.new_queue();
@@ -366,6 +370,20 @@ impl Room {
         let key = fap_codec::wire::is_key_packet(&stream.packet);
         let bytes = data_frame(stream_id, &stream.packet);
         stream.last_frame = Some(*frame);
+        if let Some(sink) = &mut stream.recorder {
+            match sink.push(&stream.packet, key) {
+                SinkState::Recording => {}
+                SinkState::NeedKey => {
+                    let now = Instant::now();
+                    let gap = self.limits.key_refresh_min_interval();
+                    if stream.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
+                        stream.last_forced_key = Some(now);
+                        stream.force_key();
+                    }
+                }
+                SinkState::Ended => stream.recorder = None,
+            }
+        }
         let mut overflowed = false;
         for r in s.receivers.values() {
             if r.own != Some(stream_id) && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed {
@@ -386,6 +404,14 @@ impl Room {
             }
         }
         Ok(())
+    }
+
+    fn attach_recorder(&self, stream_id: StreamId, sink: RecordSink) {
+        if let Some(stream) = self.lock().streams.get_mut(&stream_id) {
+            // The recording starts at a key packet: the next one, made now if frames came before.
+            stream.force_key();
+            stream.recorder = Some(sink);
+        }
     }
 
     fn leave_participant(&self, stream_id: StreamId) {
@@ -443,6 +469,12 @@ impl Publisher {
     /// Encodes `frame` once and queues it for every receiver. Never waits for a receiver.
     pub fn publish(&self, frame: &FapFrame, fps: FrameRate) -> Result<(), PublishError> {
         self.room.publish(self.stream, &self.name, frame, fps)
+    }
+
+    /// Records the stream from its next packet on, which is a key packet (`record.rs`). The
+    /// recording ends when the stream does.
+    pub fn record(&self, sink: RecordSink) {
+        self.room.attach_recorder(self.stream, sink);
     }
 
     /// The stream's tag.

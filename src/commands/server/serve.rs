@@ -19,6 +19,10 @@ pub struct ServeArgs {
     /// The face folder the server's default model is (default: the embedded face).
     #[arg(long, value_name = "DIR")]
     model: Option<PathBuf>,
+    /// Record every publish session as a .fcs stream file in DIR (made if absent), flushed at
+    /// least once a second; replays (POST /api/rooms/{room}/replay) read from DIR only.
+    #[arg(long, value_name = "DIR")]
+    record_dir: Option<PathBuf>,
     /// Do not open the public room 'demo' with its three built-in participants.
     #[arg(long)]
     no_demo: bool,
@@ -37,6 +41,11 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     if let Some(bind) = args.bind {
         config.bind = bind;
     }
+    if let Some(dir) = args.record_dir {
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("{}: cannot create the record folder: {e}", dir.display()))?;
+        config.record_dir = Some(dir);
+    }
     if args.no_demo {
         config.demo = false;
     }
@@ -49,11 +58,15 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     };
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
+    let record_dir = config.record_dir.clone();
     let runtime = super::runtime()?;
     runtime.block_on(async move {
         let server = Server::bind(config).await.map_err(|e| e.to_string())?;
         let addr = server.local_addr();
         outln!("facecast serving on http://{addr}/ (face: {face_label})");
+        if let Some(dir) = &record_dir {
+            outln!("recording publish sessions in {}", dir.display());
+        }
         if let Some(token) = server.demo_token() {
             outln!("room 'demo' is open; its join token is {}", token.expose());
         }

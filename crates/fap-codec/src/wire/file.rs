@@ -128,6 +128,11 @@ impl StreamFileDecoder {
         self.name.as_deref()
     }
 
+    /// The frame rate of the first key packet, once it has been decoded.
+    pub fn fps(&self) -> Option<FrameRate> {
+        self.first_fps
+    }
+
     /// The next decoded frame.
     pub fn next_frame(&mut self) -> Option<FapFrame> {
         self.ready.pop_front()

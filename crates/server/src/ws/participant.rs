@@ -13,6 +13,7 @@ use crate::ingest::Ingest;
 use crate::metrics;
 use crate::protocol::{ClientMessage, ServerMessage, close, parse_client_message};
 use crate::receiver::ReceiverQueue;
+use crate::record;
 use crate::room::{JoinError, Publisher, Room};
 use crate::rooms::is_valid_name;
 use crate::server::AppState;
@@ -49,6 +50,17 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
         }
     };
     tracing::debug!(room = rn, name, %peer, "participant joined");
+    if let Some(dir) = &app.config.record_dir {
+        let shutdown = app.shutdown.clone();
+        match record::start(dir, &rn, &name, &app.limits, app.metrics.clone(), shutdown).await {
+            Ok((sink, path)) => {
+                tracing::info!(room = rn, name, path = %path.display(), "recording");
+                participant.publisher.record(sink);
+            }
+            // The session goes on unrecorded; the operator is told.
+            Err(e) => tracing::warn!(room = rn, name, "not recorded: {e}"),
+        }
+    }
     metrics::inc(&app.metrics.participants);
     let queue = participant.receiver.queue().clone();
     let limits = &app.limits;
