@@ -38,6 +38,9 @@ enum Command {
     Send(server::send::SendArgs),
     /// Watch a room and collect one participant's stream (as a .fap, .fba or .fcs file).
     View(server::view::ViewArgs),
+    /// Load-test a server: rooms of participants publishing a file and viewers, measuring
+    /// latency, delivered vs expected frames and bytes per viewer (loopback only by default).
+    Loadtest(server::loadtest::LoadtestArgs),
 }
 
 /// Runs the parsed command; `Err` is a one-line message for stderr (exit code 2).
@@ -50,5 +53,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Serve(args) => server::serve::run(args),
         Command::Send(args) => server::send::run(args),
         Command::View(args) => server::view::run(args),
+        Command::Loadtest(args) => server::loadtest::run(args),
     }
 }

@@ -8,7 +8,9 @@
 //! - [`ViewerClient`]: watch a room; every stream's packets are decoded into frames.
 //! - [`publish`] and [`view`]: the two jobs the CLI does with them: publish a file's frames paced
 //!   at their rate (optionally looping), and collect one stream's frames.
-//! - [`http`]: the two HTTP calls a client needs (create a room, read a page).
+//! - [`loadtest`]: rooms × participants × viewers against one server; latency percentiles,
+//!   delivered vs expected frames, drops, bytes per viewer (`facecast loadtest`).
+//! - [`http`]: the HTTP calls a client needs (create a room, start a replay, read a page).
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), facecast_client::ClientError> {
@@ -24,6 +26,7 @@
 mod error;
 pub mod http;
 mod jobs;
+pub mod loadtest;
 mod session;
 mod url;
 

@@ -1,6 +1,8 @@
-//! `facecast serve`, `facecast send` and `facecast view`: the meeting server and its two clients.
+//! `facecast serve`, `facecast send`, `facecast view` and `facecast loadtest`: the meeting server
+//! and its clients.
 //! Thin: arguments, files and printing; the work is in `facecast-server` and `facecast-client`.
 
+pub mod loadtest;
 pub mod send;
 pub mod serve;
 pub mod view;

@@ -1,0 +1,593 @@
+//! `facecast loadtest`: many rooms, participants and viewers against one server, measuring every
+//! delivery's latency from publish to receipt on this process's clock.
+//!
+//! Both ends are ours, so no timestamp travels: each publisher notes the [`Instant`] at which it
+//! hands frame `n` to its socket (frames are numbered 0, 1, 2, … as the file loops), and a
+//! receiver that decodes frame `n` of that stream looks the instant up. Every receiver joins before
+//! any frame is published, so each must receive every frame of every other stream in its room:
+//! `expected` is that sum, `delivered` what came, `dropped` the difference.
+//!
+//! The run is bounded: connecting has [`SETUP_LIMIT`], publishing lasts `duration`, and receivers
+//! wait at most [`DRAIN_LIMIT`] after the last frame was sent.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
+use std::time::Duration;
+
+use fap_codec::{FapFrame, FrameRate};
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use tokio::sync::Semaphore;
+use tokio::time::{Instant, sleep_until, timeout};
+
+use crate::http::request_with_token;
+use crate::{ClientError, Event, ParticipantClient, ServerUrl, ViewerClient};
+
+/// How long connecting every socket may take.
+pub const SETUP_LIMIT: Duration = Duration::from_secs(120);
+/// How long receivers wait for the last frames after publishing ends.
+pub const DRAIN_LIMIT: Duration = Duration::from_secs(5);
+/// Sockets connecting at once.
+const CONNECT_CONCURRENCY: usize = 64;
+/// Distinct error messages kept in the report.
+const MAX_ERRORS: usize = 100;
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct LoadtestOptions {
+    /// The server.
+    pub url: String,
+    /// Rooms to create.
+    pub rooms: usize,
+    /// View-only watchers per room.
+    pub viewers_per_room: usize,
+    /// Participants per room; each publishes the frames and receives the others'.
+    pub participants_per_room: usize,
+    /// The frames each participant publishes, looping, renumbered 0, 1, 2, ….
+    pub frames: Vec<FapFrame>,
+    /// Their rate.
+    pub fps: FrameRate,
+    /// How long participants publish.
+    pub duration: Duration,
+    /// Allow a server that is not on this machine's loopback.
+    pub allow_remote: bool,
+    /// The server's admin token, if creating rooms needs one.
+    pub admin_token: Option<String>,
+}
+
+/// Counters a progress display can read while the test runs.
+#[derive(Debug, Default)]
+pub struct LoadtestProgress {
+    /// Sockets connected.
+    pub connected: AtomicU64,
+    /// Frames delivered so far.
+    pub delivered: AtomicU64,
+    /// Errors so far.
+    pub errors: AtomicU64,
+    /// Set when publishing has begun.
+    pub publishing: AtomicBool,
+}
+
+/// The result, with the keys `--json` prints.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct LoadtestReport {
+    /// Median latency, ms.
+    pub p50_ms: f64,
+    /// 95th percentile latency, ms.
+    pub p95_ms: f64,
+    /// 99th percentile latency, ms.
+    pub p99_ms: f64,
+    /// Largest latency, ms.
+    pub max_ms: f64,
+    /// Frames received, all receivers together.
+    pub delivered: u64,
+    /// Frames that should have been received.
+    pub expected: u64,
+    /// `expected - delivered`.
+    pub dropped: u64,
+    /// Data received per viewer, kbit/s over the publishing time (0 without viewers).
+    pub kbps_per_viewer: f64,
+    /// What went wrong (each distinct message once, at most 100).
+    pub errors: Vec<String>,
+}
+
+/// Why a load test could not run.
+#[derive(Debug)]
+pub enum LoadtestError {
+    /// The URL does not parse.
+    Url(ClientError),
+    /// The server's name did not resolve.
+    Resolve {
+        /// `host:port`.
+        authority: String,
+        /// Why.
+        error: String,
+    },
+    /// The server is not on loopback and `allow_remote` is off.
+    Remote {
+        /// `host:port`.
+        authority: String,
+    },
+    /// Nothing to do, or nothing to publish.
+    Nothing(&'static str),
+    /// A room could not be created.
+    CreateRoom {
+        /// The room.
+        room: String,
+        /// Why.
+        error: ClientError,
+    },
+    /// Connecting every socket took longer than [`SETUP_LIMIT`].
+    SetupTimedOut {
+        /// Sockets connected by then.
+        connected: u64,
+        /// Sockets wanted.
+        wanted: u64,
+    },
+}
+
+impl fmt::Display for LoadtestError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LoadtestError::Url(e) => write!(f, "{e}"),
+            LoadtestError::Resolve { authority, error } => write!(f, "{authority}: cannot resolve: {error}"),
+            LoadtestError::Remote { authority } => {
+                write!(f, "{authority} is not a loopback address; load-testing another machine needs --allow-remote")
+            }
+            LoadtestError::Nothing(what) => write!(f, "nothing to test: {what}"),
+            LoadtestError::CreateRoom { room, error } => write!(f, "cannot create room {room}: {error}"),
+            LoadtestError::SetupTimedOut { connected, wanted } => write!(
+                f,
+                "only {connected} of {wanted} sockets connected within {} s (connection caps? see docs/benchmarks.md)",
+                SETUP_LIMIT.as_secs()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for LoadtestError {}
+
+/// Raises this process's soft open-file limit to its hard limit (each socket is a file; the
+/// default soft limit of 1024 stops a test of a few hundred viewers). Returns the new limit.
+pub fn raise_open_file_limit() -> std::io::Result<u64> {
+    rlimit::increase_nofile_limit(u64::MAX)
+}
+
+/// Refuses a server that is not on loopback unless `allow_remote`.
+pub async fn check_target(url: &str, allow_remote: bool) -> Result<(), LoadtestError> {
+    let server = ServerUrl::parse(url).map_err(LoadtestError::Url)?;
+    if allow_remote {
+        return Ok(());
+    }
+    let resolve = |error: String| LoadtestError::Resolve { authority: server.authority.clone(), error };
+    let addrs: Vec<_> = tokio::net::lookup_host(&server.authority).await.map_err(|e| resolve(e.to_string()))?.collect();
+    if addrs.is_empty() {
+        return Err(resolve("no address".into()));
+    }
+    if addrs.iter().all(|a| a.ip().is_loopback()) {
+        Ok(())
+    } else {
+        Err(LoadtestError::Remote { authority: server.authority })
+    }
+}
+
+/// When each frame of one publisher was sent, by frame number.
+type SendLog = RwLock<Vec<Instant>>;
+
+#[derive(Debug, Default)]
+struct Errors {
+    seen: Mutex<Vec<String>>,
+    progress: Arc<LoadtestProgress>,
+}
+
+impl Errors {
+    fn push(&self, message: String) {
+        self.progress.errors.fetch_add(1, Ordering::Relaxed);
+        let mut seen = self.seen.lock().unwrap_or_else(|e| e.into_inner());
+        if seen.len() < MAX_ERRORS && !seen.contains(&message) {
+            seen.push(message);
+        }
+    }
+}
+
+/// What the receivers share.
+#[derive(Debug)]
+struct Shared {
+    /// Per room, per participant index.
+    logs: Vec<Vec<Arc<SendLog>>>,
+    /// Publishers that have finished.
+    finished: AtomicUsize,
+    publishers: usize,
+    /// How long receivers wait for stragglers: set when the first of them sees every publisher done.
+    drain_until: Mutex<Option<Instant>>,
+    errors: Errors,
+}
+
+impl Shared {
+    fn all_finished(&self) -> bool {
+        self.finished.load(Ordering::Acquire) >= self.publishers
+    }
+
+    fn expected_for(&self, room: usize, own: Option<usize>) -> u64 {
+        self.logs[room]
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != own)
+            .map(|(_, log)| log.read().unwrap_or_else(|e| e.into_inner()).len() as u64)
+            .sum()
+    }
+}
+
+/// One receiver's tally.
+#[derive(Debug)]
+struct Tally {
+    latency_us: Histogram<u64>,
+    delivered: u64,
+    expected: u64,
+    bytes: u64,
+    viewer: bool,
+}
+
+fn participant_name(index: usize) -> String {
+    format!("lt-p{index}")
+}
+
+fn participant_index(name: &str) -> Option<usize> {
+    name.strip_prefix("lt-p")?.parse().ok()
+}
+
+/// Runs a load test (see the module). `progress` is updated as it goes.
+pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> Result<LoadtestReport, LoadtestError> {
+    check_target(&options.url, options.allow_remote).await?;
+    if options.rooms == 0 || options.participants_per_room == 0 {
+        return Err(LoadtestError::Nothing("expected at least one room with at least one participant"));
+    }
+    if options.frames.is_empty() {
+        return Err(LoadtestError::Nothing("the file to publish has no frames"));
+    }
+    let run_id = std::process::id();
+    let mut rooms = Vec::with_capacity(options.rooms);
+    for r in 0..options.rooms {
+        let name = format!("lt{run_id}-{r}");
+        let body = serde_json::json!({"room": name}).to_string();
+        let created = request_with_token(&options.url, "POST", "/api/rooms", &body, options.admin_token.as_deref())
+            .await
+            .and_then(|(status, answer)| {
+                if status != 201 {
+                    return Err(ClientError::Http { url: options.url.clone(), error: format!("{status}: {answer}") });
+                }
+                serde_json::from_str::<crate::http::CreatedRoom>(&answer)
+                    .map_err(|e| ClientError::Http { url: options.url.clone(), error: e.to_string() })
+            })
+            .map_err(|error| LoadtestError::CreateRoom { room: name.clone(), error })?;
+        rooms.push(created);
+    }
+    let shared = Arc::new(Shared {
+        logs: (0..options.rooms)
+            .map(|_| (0..options.participants_per_room).map(|_| Arc::new(SendLog::default())).collect())
+            .collect(),
+        finished: AtomicUsize::new(0),
+        publishers: options.rooms * options.participants_per_room,
+        drain_until: Mutex::new(None),
+        errors: Errors { progress: progress.clone(), ..Errors::default() },
+    });
+
+    // Connect everyone (participants first, so that viewers see every stream in their room message).
+    let wanted = (options.rooms * (options.participants_per_room + options.viewers_per_room)) as u64;
+    let gate = Arc::new(Semaphore::new(CONNECT_CONCURRENCY));
+    let connect = async {
+        let mut participants = Vec::new();
+        let mut tasks = tokio::task::JoinSet::new();
+        for (r, room) in rooms.iter().enumerate() {
+            for p in 0..options.participants_per_room {
+                let (url, room, token, gate, progress) =
+                    (options.url.clone(), room.room.clone(), room.token.clone(), gate.clone(), progress.clone());
+                let fps = options.fps;
+                tasks.spawn(async move {
+                    let _permit = gate.acquire_owned().await;
+                    let c = ParticipantClient::connect(&url, &room, &participant_name(p), &token, None, fps).await;
+                    progress.connected.fetch_add(1, Ordering::Relaxed);
+                    (r, p, c)
+                });
+            }
+        }
+        while let Some(joined) = tasks.join_next().await {
+            if let Ok((r, p, c)) = joined {
+                participants.push((r, p, c));
+            }
+        }
+        let mut viewers = Vec::new();
+        let mut tasks = tokio::task::JoinSet::new();
+        for (r, room) in rooms.iter().enumerate() {
+            for _ in 0..options.viewers_per_room {
+                let (url, room, gate, progress) =
+                    (options.url.clone(), room.room.clone(), gate.clone(), progress.clone());
+                tasks.spawn(async move {
+                    let _permit = gate.acquire_owned().await;
+                    let c = ViewerClient::connect(&url, &room, None).await;
+                    progress.connected.fetch_add(1, Ordering::Relaxed);
+                    (r, c)
+                });
+            }
+        }
+        while let Some(joined) = tasks.join_next().await {
+            if let Ok((r, c)) = joined {
+                viewers.push((r, c));
+            }
+        }
+        (participants, viewers)
+    };
+    let Ok((participants, viewers)) = timeout(SETUP_LIMIT, connect).await else {
+        return Err(LoadtestError::SetupTimedOut { connected: progress.connected.load(Ordering::Relaxed), wanted });
+    };
+
+    let start = Instant::now() + Duration::from_millis(200);
+    let end = start + options.duration;
+    progress.publishing.store(true, Ordering::Relaxed);
+    let frames = Arc::new(options.frames.clone());
+    let mut tasks = tokio::task::JoinSet::new();
+    let mut publishers_running = 0;
+    // Receivers that never connected: what they should have received counts as dropped.
+    let mut missing = Vec::new();
+    for (r, p, client) in participants {
+        match client {
+            Ok(client) => {
+                publishers_running += 1;
+                let (shared, frames) = (shared.clone(), frames.clone());
+                let fps = options.fps;
+                tasks.spawn(participant(client, r, p, shared, frames, fps, start, end, progress.clone()));
+            }
+            Err(e) => {
+                shared.errors.push(format!("participant {} of room {r}: {e}", participant_name(p)));
+                missing.push((r, Some(p)));
+            }
+        }
+    }
+    // Publishers that never connected count as finished at once.
+    shared.finished.fetch_add(shared.publishers - publishers_running, Ordering::AcqRel);
+    for (r, client) in viewers {
+        match client {
+            Ok(client) => {
+                tasks.spawn(viewer(client, r, shared.clone(), end, progress.clone()));
+            }
+            Err(e) => {
+                shared.errors.push(format!("a viewer of room {r}: {e}"));
+                missing.push((r, None));
+            }
+        }
+    }
+    let mut tallies = Vec::new();
+    while let Some(done) = tasks.join_next().await {
+        match done {
+            Ok(t) => tallies.push(t),
+            Err(e) => shared.errors.push(format!("a client task failed: {e}")),
+        }
+    }
+    let unreceived: u64 = missing.iter().map(|&(r, own)| shared.expected_for(r, own)).sum();
+    Ok(report(&tallies, unreceived, options, &shared))
+}
+
+fn new_histogram() -> Histogram<u64> {
+    // 1 µs to 10 min at 3 significant digits; the bounds are constants, so this cannot fail.
+    Histogram::new_with_bounds(1, 600_000_000, 3).unwrap_or_else(|_| Histogram::new(3).expect("3 digits is valid"))
+}
+
+/// Counts one event for a receiver in room `room` (`own`: its own participant index).
+fn tally_event(
+    event: &Event,
+    names: &mut HashMap<u32, usize>,
+    tally: &mut Tally,
+    room: usize,
+    shared: &Shared,
+    progress: &LoadtestProgress,
+    who: &str,
+) {
+    match event {
+        Event::Room { streams, .. } => {
+            for s in streams {
+                if let Some(i) = participant_index(&s.name) {
+                    names.insert(s.stream, i);
+                }
+            }
+        }
+        Event::Joined(s) => {
+            if let Some(i) = participant_index(&s.name) {
+                names.insert(s.stream, i);
+            }
+        }
+        Event::Frame { stream, frame, bytes, .. } => {
+            let now = Instant::now();
+            let Some(&p) = names.get(stream) else { return };
+            let Some(log) = shared.logs[room].get(p) else { return };
+            let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(frame.number as usize).copied();
+            match sent {
+                Some(sent) => {
+                    let us = now.saturating_duration_since(sent).as_micros().max(1);
+                    let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
+                    tally.delivered += 1;
+                    tally.bytes += *bytes as u64;
+                    progress.delivered.fetch_add(1, Ordering::Relaxed);
+                }
+                None => shared.errors.push(format!("{who}: frame {} of {} was never sent", frame.number, p)),
+            }
+        }
+        Event::Error { code, message, .. } => shared.errors.push(format!("{who}: {code}: {message}")),
+        Event::Undecodable { stream, error } => {
+            shared.errors.push(format!("{who}: stream {stream}: undecodable packet: {error}"))
+        }
+        Event::Closed { code, reason } => {
+            shared.errors.push(format!("{who}: closed by the server ({code:?}: {reason})"));
+        }
+        Event::Left { .. } => {}
+    }
+}
+
+/// Whether a receiver may stop: publishing is over and it has everything, or the drain time is up.
+fn may_stop(shared: &Shared, tally: &mut Tally, room: usize, own: Option<usize>) -> bool {
+    if !shared.all_finished() {
+        return false;
+    }
+    let mut until = shared.drain_until.lock().unwrap_or_else(|e| e.into_inner());
+    let deadline = *until.get_or_insert_with(|| Instant::now() + DRAIN_LIMIT);
+    drop(until);
+    tally.expected = shared.expected_for(room, own);
+    tally.delivered >= tally.expected || Instant::now() >= deadline
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn participant(
+    mut client: ParticipantClient,
+    room: usize,
+    index: usize,
+    shared: Arc<Shared>,
+    frames: Arc<Vec<FapFrame>>,
+    fps: FrameRate,
+    start: Instant,
+    end: Instant,
+    progress: Arc<LoadtestProgress>,
+) -> Tally {
+    let who = format!("participant {} of room {room}", participant_name(index));
+    let mut tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer: false };
+    let mut names = HashMap::new();
+    if let Event::Room { .. } = &client.joined {
+        let joined = client.joined.clone();
+        tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
+    }
+    let interval = Duration::from_secs_f64(f64::from(fps.denominator) / f64::from(fps.numerator.max(1)));
+    let log = shared.logs[room][index].clone();
+    let mut n: u32 = 0;
+    let mut publishing = true;
+    loop {
+        let next_send = start + interval.mul_f64(f64::from(n));
+        if publishing && next_send >= end {
+            publishing = false;
+            shared.finished.fetch_add(1, Ordering::AcqRel);
+        }
+        if !publishing && may_stop(&shared, &mut tally, room, Some(index)) {
+            break;
+        }
+        let wake = if publishing { next_send } else { Instant::now() + Duration::from_millis(50) };
+        tokio::select! {
+            event = client.next_event() => match event {
+                Some(event) => {
+                    let closed = matches!(event, Event::Closed { .. });
+                    tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
+                    if closed {
+                        if publishing {
+                            shared.finished.fetch_add(1, Ordering::AcqRel);
+                        }
+                        tally.expected = shared.expected_for(room, Some(index));
+                        return tally;
+                    }
+                }
+                None => break,
+            },
+            _ = sleep_until(wake) => {
+                if publishing {
+                    let source = &frames[n as usize % frames.len()];
+                    let frame = FapFrame { number: n, time_us: fps.frame_time_us(u64::from(n)), ..*source };
+                    log.write().unwrap_or_else(|e| e.into_inner()).push(Instant::now());
+                    if let Err(e) = client.send_frame(&frame).await {
+                        shared.errors.push(format!("{who}: {e}"));
+                        log.write().unwrap_or_else(|e| e.into_inner()).pop();
+                        publishing = false;
+                        shared.finished.fetch_add(1, Ordering::AcqRel);
+                    }
+                    n += 1;
+                }
+            }
+        }
+    }
+    tally.expected = shared.expected_for(room, Some(index));
+    for message in client.close().await {
+        shared.errors.push(format!("{who}: {message}"));
+    }
+    tally
+}
+
+async fn viewer(
+    mut client: ViewerClient,
+    room: usize,
+    shared: Arc<Shared>,
+    end: Instant,
+    progress: Arc<LoadtestProgress>,
+) -> Tally {
+    let who = format!("a viewer of room {room}");
+    let mut tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer: true };
+    let mut names = HashMap::new();
+    let joined = client.joined.clone();
+    tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
+    loop {
+        if Instant::now() >= end && may_stop(&shared, &mut tally, room, None) {
+            break;
+        }
+        match timeout(Duration::from_millis(50), client.next_event()).await {
+            Ok(Some(event)) => {
+                let closed = matches!(event, Event::Closed { .. });
+                tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
+                if closed {
+                    tally.expected = shared.expected_for(room, None);
+                    return tally;
+                }
+            }
+            Ok(None) => break,
+            Err(_) => {}
+        }
+    }
+    tally.expected = shared.expected_for(room, None);
+    client.close().await;
+    tally
+}
+
+fn report(tallies: &[Tally], unreceived: u64, options: &LoadtestOptions, shared: &Shared) -> LoadtestReport {
+    let mut all = new_histogram();
+    let (mut delivered, mut expected, mut viewer_bytes, mut viewers) = (0u64, 0u64, 0u64, 0u64);
+    for t in tallies {
+        let _ = all.add(&t.latency_us);
+        delivered += t.delivered;
+        expected += t.expected;
+        if t.viewer {
+            viewer_bytes += t.bytes;
+            viewers += 1;
+        }
+    }
+    expected += unreceived;
+    let ms = |q: f64| if all.is_empty() { 0.0 } else { all.value_at_quantile(q) as f64 / 1000.0 };
+    let secs = options.duration.as_secs_f64().max(1e-3);
+    let errors = shared.errors.seen.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    LoadtestReport {
+        p50_ms: ms(0.50),
+        p95_ms: ms(0.95),
+        p99_ms: ms(0.99),
+        max_ms: if all.is_empty() { 0.0 } else { all.max() as f64 / 1000.0 },
+        delivered,
+        expected,
+        dropped: expected.saturating_sub(delivered),
+        kbps_per_viewer: if viewers == 0 { 0.0 } else { viewer_bytes as f64 * 8.0 / 1000.0 / secs / viewers as f64 },
+        errors,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        assert_eq!(participant_index(&participant_name(17)), Some(17));
+        assert_eq!(participant_index("ada"), None);
+    }
+
+    #[tokio::test]
+    async fn remote_targets_are_refused_unless_allowed() {
+        assert!(check_target("http://127.0.0.1:9", false).await.is_ok());
+        let e = check_target("http://192.0.2.1:80", false).await.unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "192.0.2.1:80 is not a loopback address; load-testing another machine needs --allow-remote"
+        );
+        assert!(check_target("http://192.0.2.1:80", true).await.is_ok());
+    }
+}
