@@ -148,6 +148,32 @@ async fn a_publish_session_is_recorded_as_it_was_sent() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Graceful shutdown with a participant still publishing: once the server has stopped, its
+/// recording holds every frame the server relayed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graceful_shutdown_writes_the_whole_recording() {
+    let dir = temp_dir("shutdown");
+    let server = TestServer::start(Some(&dir), None).await;
+    let room = create_room(&server.url, Some("late"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "late", "ada", &room.token, None, FPS).await.unwrap();
+    let sent = talker(0..30);
+    for f in &sent {
+        ada.send_frame(f).await.unwrap();
+    }
+    within("the server relays every frame", async {
+        while server.metrics.frames_published.load(std::sync::atomic::Ordering::Relaxed) < 30 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    server.stop().await;
+    let files = recordings(&dir);
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert_eq!(decode_file(&std::fs::read(&files[0]).unwrap()).unwrap().frames, sent);
+    drop(ada);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Kills the child on drop, so a failing test leaves no server behind.
 struct Child(std::process::Child);
 
