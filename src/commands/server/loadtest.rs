@@ -30,7 +30,8 @@ pub struct LoadtestArgs {
     /// The FAP file every participant publishes, looping (.fap, .fba or .fcs).
     #[arg(long, value_name = "FILE")]
     publish: PathBuf,
-    /// How long participants publish: 30s, 500ms, 2m, or plain seconds.
+    /// How long participants publish: 30s, 500ms, 2m, or plain seconds. The whole run is bounded:
+    /// at most 120 s to connect, this, and 5 s for the last frames to arrive.
     #[arg(long, value_parser = parse_duration)]
     duration: Duration,
     /// Participants in each room; each publishes FILE and receives the others.
@@ -40,7 +41,7 @@ pub struct LoadtestArgs {
     #[arg(long, default_value = "fap")]
     mode: String,
     /// Print the report as JSON (p50_ms, p95_ms, p99_ms, max_ms, delivered, expected, dropped,
-    /// kbps_per_viewer, errors).
+    /// kbps_per_viewer, errors). Exit 0 when nothing was dropped and nothing went wrong, 1 otherwise.
     #[arg(long)]
     json: bool,
     /// Allow a server that is not on this machine's loopback.

@@ -26,8 +26,8 @@ pub struct ServeArgs {
     /// Do not open the public room 'demo' with its three built-in participants.
     #[arg(long)]
     no_demo: bool,
-    /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, limits
-    /// (docs/protocol.md lists the fields). Command-line options override it.
+    /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, record_dir,
+    /// limits (docs/protocol.md lists the fields). Command-line options override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
 }
