@@ -30,12 +30,16 @@ struct TestServer {
 
 impl TestServer {
     async fn start(record_dir: Option<&Path>, admin_token: Option<&str>) -> TestServer {
+        TestServer::with_limits(record_dir, admin_token, Limits { max_fps: 100_000, ..Limits::default() }).await
+    }
+
+    async fn with_limits(record_dir: Option<&Path>, admin_token: Option<&str>, limits: Limits) -> TestServer {
         let config = Config {
             bind: "127.0.0.1:0".parse().unwrap(),
             demo: false,
             record_dir: record_dir.map(Path::to_owned),
             admin_token: admin_token.map(str::to_owned),
-            limits: Limits { max_fps: 100_000, ..Limits::default() },
+            limits,
             ..Config::default()
         };
         let server = Server::bind(config).await.unwrap();
@@ -93,7 +97,11 @@ fn talker(range: std::ops::Range<u32>) -> Vec<FapFrame> {
 
 /// Collects `count` frames of the stream called `name`.
 async fn frames_named(viewer: &mut ViewerClient, name: &str, count: usize) -> Vec<FapFrame> {
-    let mut stream = None;
+    // The room message came with the connection; later joiners come as events.
+    let mut stream = match &viewer.joined {
+        Event::Room { streams, .. } => streams.iter().find(|s| s.name == name).map(|s| s.stream),
+        _ => None,
+    };
     let mut out = Vec::new();
     while out.len() < count {
         match within("a frame", viewer.next_event()).await.expect("events until the frames came") {
@@ -144,6 +152,39 @@ async fn a_publish_session_is_recorded_as_it_was_sent() {
     std::fs::write(&sent_file, encode_file("ada", FPS, &sent, WireOptions::default()).unwrap()).unwrap();
     let diff = facecast().args(["fap", "diff"]).arg(&sent_file).arg(&files[0]).output().unwrap();
     assert!(diff.status.success(), "fap diff: {}", String::from_utf8_lossy(&diff.stdout));
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `max_recording_bytes` ends the recording, not the session: the file stays within the limit and
+/// decodes (whole packets), viewers go on receiving.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_stops_at_its_size_limit_and_the_session_goes_on() {
+    let dir = temp_dir("limit");
+    let limits = Limits { max_fps: 100_000, max_recording_bytes: 300, ..Limits::default() };
+    let server = TestServer::with_limits(Some(&dir), None, limits).await;
+    let room = create_room(&server.url, Some("big"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "big", "ada", &room.token, None, FPS).await.unwrap();
+    let mut viewer = ViewerClient::connect(&server.url, "big", None).await.unwrap();
+    let sent = talker(0..200);
+    for f in &sent {
+        ada.send_frame(f).await.unwrap();
+    }
+    assert_eq!(frames_named(&mut viewer, "ada", sent.len()).await, sent);
+    within("the recording closes", async {
+        while server.metrics.recordings_open.load(std::sync::atomic::Ordering::Relaxed) > 0 {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    let files = recordings(&dir);
+    let bytes = std::fs::read(&files[0]).unwrap();
+    assert!(bytes.len() <= 300, "{} bytes", bytes.len());
+    let recorded = decode_file(&bytes).unwrap().frames;
+    assert!(!recorded.is_empty() && recorded.len() < sent.len(), "{} frames", recorded.len());
+    assert_eq!(recorded[..], sent[..recorded.len()]);
+    assert!(ada.close().await.is_empty());
+    viewer.close().await;
     server.stop().await;
     let _ = std::fs::remove_dir_all(&dir);
 }

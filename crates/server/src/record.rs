@@ -176,14 +176,16 @@ pub async fn start(
     let base = format!("{}--{}--{}", sanitize(room), sanitize(name), utc_stamp(SystemTime::now()));
     let dir = dir.to_owned();
     let header_name = format!("{room}/{name}");
-    let (file, path) = tokio::task::spawn_blocking(move || create_file(&dir, &base, &header_name))
-        .await
-        .map_err(|e| RecordError::Io { path: PathBuf::new(), doing: "create a recording", error: e.into() })??;
+    let (file, path, header_len) =
+        tokio::task::spawn_blocking(move || create_file(&dir, &base, &header_name))
+            .await
+            .map_err(|e| RecordError::Io { path: PathBuf::new(), doing: "create a recording", error: e.into() })??;
     let (tx, rx) = mpsc::channel(QUEUE_PACKETS);
     let writer = Writer {
         file: Some(file),
         path: path.clone(),
-        written: 0,
+        // The limit is on the whole file, header included.
+        written: header_len,
         max_bytes: limits.max_recording_bytes,
         max_duration: Duration::from_secs(limits.max_recording_secs),
         metrics: metrics.clone(),
@@ -194,7 +196,7 @@ pub async fn start(
 }
 
 /// Creates `dir/base.fcs` (or `base-2.fcs`, …) without overwriting anything, with its header.
-fn create_file(dir: &Path, base: &str, header_name: &str) -> Result<(std::fs::File, PathBuf), RecordError> {
+fn create_file(dir: &Path, base: &str, header_name: &str) -> Result<(std::fs::File, PathBuf, u64), RecordError> {
     std::fs::create_dir_all(dir).map_err(|error| RecordError::Io {
         path: dir.to_owned(),
         doing: "create the record folder",
@@ -213,7 +215,7 @@ fn create_file(dir: &Path, base: &str, header_name: &str) -> Result<(std::fs::Fi
                     doing: "write the file header",
                     error,
                 })?;
-                return Ok((file, path));
+                return Ok((file, path, header.len() as u64));
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(error) => return Err(RecordError::Io { path, doing: "create a recording", error }),
