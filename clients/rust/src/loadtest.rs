@@ -459,6 +459,9 @@ async fn participant(
     let log = shared.logs[room][index].clone();
     let mut n: u32 = 0;
     let mut publishing = true;
+    // One timer, moved on as it fires (not one per event: thousands of receivers share the wheel).
+    let tick = sleep_until(start);
+    tokio::pin!(tick);
     loop {
         let next_send = start + interval.mul_f64(f64::from(n));
         if publishing && next_send >= end {
@@ -468,7 +471,6 @@ async fn participant(
         if !publishing && may_stop(&shared, &mut tally, room, Some(index)) {
             break;
         }
-        let wake = if publishing { next_send } else { Instant::now() + Duration::from_millis(50) };
         tokio::select! {
             event = client.next_event() => match event {
                 Some(event) => {
@@ -484,8 +486,10 @@ async fn participant(
                 }
                 None => break,
             },
-            _ = sleep_until(wake) => {
-                if publishing {
+            () = &mut tick => {
+                if !publishing {
+                    tick.as_mut().reset(Instant::now() + Duration::from_millis(50));
+                } else {
                     let source = &frames[n as usize % frames.len()];
                     let frame = FapFrame { number: n, time_us: fps.frame_time_us(u64::from(n)), ..*source };
                     log.write().unwrap_or_else(|e| e.into_inner()).push(Instant::now());
@@ -496,6 +500,7 @@ async fn participant(
                         shared.finished.fetch_add(1, Ordering::AcqRel);
                     }
                     n += 1;
+                    tick.as_mut().reset(start + interval.mul_f64(f64::from(n)));
                 }
             }
         }
@@ -519,21 +524,28 @@ async fn viewer(
     let mut names = HashMap::new();
     let joined = client.joined.clone();
     tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
+    // One timer for the whole run: it first fires at the end of publishing, then every 50 ms.
+    let check = sleep_until(end);
+    tokio::pin!(check);
     loop {
-        if Instant::now() >= end && may_stop(&shared, &mut tally, room, None) {
-            break;
-        }
-        match timeout(Duration::from_millis(50), client.next_event()).await {
-            Ok(Some(event)) => {
-                let closed = matches!(event, Event::Closed { .. });
-                tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
-                if closed {
-                    tally.expected = shared.expected_for(room, None);
-                    return tally;
+        tokio::select! {
+            event = client.next_event() => match event {
+                Some(event) => {
+                    let closed = matches!(event, Event::Closed { .. });
+                    tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
+                    if closed {
+                        tally.expected = shared.expected_for(room, None);
+                        return tally;
+                    }
                 }
+                None => break,
+            },
+            () = &mut check => {
+                if may_stop(&shared, &mut tally, room, None) {
+                    break;
+                }
+                check.as_mut().reset(Instant::now() + Duration::from_millis(50));
             }
-            Ok(None) => break,
-            Err(_) => {}
         }
     }
     tally.expected = shared.expected_for(room, None);
