@@ -22,8 +22,15 @@ use serde::Serialize;
 use tokio::sync::Semaphore;
 use tokio::time::{Instant, sleep_until, timeout};
 
+use fap_codec::wire::WireDecoder;
+use futures_util::{SinkExt, StreamExt};
+use tokio::net::TcpStream;
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
+
 use crate::http::request_with_token;
-use crate::{ClientError, Event, ParticipantClient, ServerUrl, ViewerClient};
+use crate::session::{control_event, data_event};
+use crate::{ClientError, Event, ParticipantClient, ServerUrl};
 
 /// How long connecting every socket may take.
 pub const SETUP_LIMIT: Duration = Duration::from_secs(120);
@@ -306,7 +313,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
                     (options.url.clone(), room.room.clone(), gate.clone(), progress.clone());
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
-                    let c = ViewerClient::connect(&url, &room, None).await;
+                    let c = LeanViewer::connect(&url, &room).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, c)
                 });
@@ -512,8 +519,82 @@ async fn participant(
     tally
 }
 
+/// A viewer that reads its socket in the task that counts: no reader task and no channel hop per
+/// frame, unlike [`crate::ViewerClient`], so that thousands of them cost the load generator less
+/// than they cost the server. Same protocol, same decoding (`session::data_event`).
+struct LeanViewer {
+    socket: WebSocketStream<MaybeTlsStream<TcpStream>>,
+    decoders: HashMap<u32, WireDecoder>,
+    room: String,
+    joined: Event,
+}
+
+impl LeanViewer {
+    async fn connect(url: &str, room: &str) -> Result<LeanViewer, ClientError> {
+        let ws_url = ServerUrl::parse(url)?.socket(room, "view");
+        let connect = |error: String| ClientError::Connect { url: ws_url.clone(), error };
+        let (mut socket, _) =
+            tokio_tungstenite::connect_async(ws_url.as_str()).await.map_err(|e| connect(e.to_string()))?;
+        let hello = serde_json::json!({"type": "hello", "mode": "fap"}).to_string();
+        socket.send(Message::text(hello)).await.map_err(|e| connect(e.to_string()))?;
+        let closed = Event::Closed { code: None, reason: String::new() };
+        let mut viewer = LeanViewer { socket, decoders: HashMap::new(), room: room.to_owned(), joined: closed };
+        let mut refusal = None;
+        loop {
+            match viewer.next_event().await {
+                Some(room @ Event::Room { .. }) => {
+                    viewer.joined = room;
+                    return Ok(viewer);
+                }
+                Some(Event::Error { code, message, .. }) => refusal = Some((code, message)),
+                Some(Event::Closed { code, reason }) => {
+                    let room = viewer.room;
+                    return Err(match refusal {
+                        Some((code, message)) => ClientError::Refused { room, code, message },
+                        None => ClientError::Closed { room, code, reason },
+                    });
+                }
+                None => {
+                    let reason = "the connection ended".to_owned();
+                    return Err(ClientError::Closed { room: viewer.room, code: None, reason });
+                }
+                Some(_) => {}
+            }
+        }
+    }
+
+    /// The next event; `None` once the socket has ended.
+    async fn next_event(&mut self) -> Option<Event> {
+        loop {
+            let message = match self.socket.next().await? {
+                Ok(m) => m,
+                Err(e) => return Some(Event::Closed { code: None, reason: e.to_string() }),
+            };
+            return Some(match message {
+                Message::Text(text) => control_event(&text, &mut self.decoders),
+                Message::Binary(data) => data_event(&data, &mut self.decoders),
+                Message::Close(frame) => {
+                    let (code, reason) =
+                        frame.map_or((None, String::new()), |f| (Some(u16::from(f.code)), f.reason.to_string()));
+                    Event::Closed { code, reason }
+                }
+                Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => continue,
+            });
+        }
+    }
+
+    /// Sends a close frame and waits for the server's, up to two seconds.
+    async fn close(mut self) {
+        let _ = timeout(Duration::from_secs(2), async {
+            let _ = self.socket.close(None).await;
+            while let Some(Ok(_)) = self.socket.next().await {}
+        })
+        .await;
+    }
+}
+
 async fn viewer(
-    mut client: ViewerClient,
+    mut client: LeanViewer,
     room: usize,
     shared: Arc<Shared>,
     end: Instant,

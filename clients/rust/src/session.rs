@@ -130,6 +130,42 @@ fn split_tag(frame: &[u8]) -> Option<(u32, &[u8])> {
     None
 }
 
+/// What a control message (a text frame) from the server means; a `left` stream's decoder goes.
+pub(crate) fn control_event(text: &str, decoders: &mut HashMap<u32, WireDecoder>) -> Event {
+    match serde_json::from_str::<Control>(text) {
+        Ok(Control::Room { you, streams, viewers }) => Event::Room { you, streams, viewers },
+        Ok(Control::Joined(info)) => Event::Joined(info),
+        Ok(Control::Left { stream, name }) => {
+            decoders.remove(&stream);
+            Event::Left { stream, name }
+        }
+        Ok(Control::Error { code, message, need_key }) => Event::Error { code, message, need_key },
+        Err(e) => {
+            Event::Error { code: "client".into(), message: format!("unreadable control message: {e}"), need_key: false }
+        }
+    }
+}
+
+/// A data message (a binary frame) decoded with its stream's decoder.
+pub(crate) fn data_event(data: &[u8], decoders: &mut HashMap<u32, WireDecoder>) -> Event {
+    match split_tag(data) {
+        None => Event::Undecodable { stream: 0, error: "no stream tag".into() },
+        Some((stream, packet)) => {
+            let decoder = decoders.entry(stream).or_default();
+            match decoder.decode(packet) {
+                Ok(frame) => Event::Frame {
+                    stream,
+                    frame,
+                    key: is_key_packet(packet),
+                    fps: decoder.fps().unwrap_or(FrameRate::per_second(25)),
+                    bytes: data.len(),
+                },
+                Err(e) => Event::Undecodable { stream, error: format!("{e:?}") },
+            }
+        }
+    }
+}
+
 async fn read_loop(mut stream: SplitStream<Socket>, events: mpsc::Sender<Event>, key_wanted: Arc<AtomicBool>) {
     let mut decoders: HashMap<u32, WireDecoder> = HashMap::new();
     let closed = loop {
@@ -139,41 +175,14 @@ async fn read_loop(mut stream: SplitStream<Socket>, events: mpsc::Sender<Event>,
             Some(Ok(m)) => m,
         };
         let event = match message {
-            Message::Text(text) => match serde_json::from_str::<Control>(&text) {
-                Ok(Control::Room { you, streams, viewers }) => Event::Room { you, streams, viewers },
-                Ok(Control::Joined(info)) => Event::Joined(info),
-                Ok(Control::Left { stream, name }) => {
-                    decoders.remove(&stream);
-                    Event::Left { stream, name }
+            Message::Text(text) => {
+                let event = control_event(&text, &mut decoders);
+                if let Event::Error { need_key: true, .. } = &event {
+                    key_wanted.store(true, Ordering::Relaxed);
                 }
-                Ok(Control::Error { code, message, need_key }) => {
-                    if need_key {
-                        key_wanted.store(true, Ordering::Relaxed);
-                    }
-                    Event::Error { code, message, need_key }
-                }
-                Err(e) => Event::Error {
-                    code: "client".into(),
-                    message: format!("unreadable control message: {e}"),
-                    need_key: false,
-                },
-            },
-            Message::Binary(data) => match split_tag(&data) {
-                None => Event::Undecodable { stream: 0, error: "no stream tag".into() },
-                Some((stream, packet)) => {
-                    let decoder = decoders.entry(stream).or_default();
-                    match decoder.decode(packet) {
-                        Ok(frame) => Event::Frame {
-                            stream,
-                            frame,
-                            key: is_key_packet(packet),
-                            fps: decoder.fps().unwrap_or(FrameRate::per_second(25)),
-                            bytes: data.len(),
-                        },
-                        Err(e) => Event::Undecodable { stream, error: format!("{e:?}") },
-                    }
-                }
-            },
+                event
+            }
+            Message::Binary(data) => data_event(&data, &mut decoders),
             Message::Close(frame) => {
                 let (code, reason) =
                     frame.map_or((None, String::new()), |f| (Some(u16::from(f.code)), f.reason.to_string()));
