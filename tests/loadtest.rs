@@ -1,5 +1,6 @@
 //! `facecast loadtest` against a real server on loopback: a tiny run (1 room × 3 viewers, 2 s)
-//! prints the JSON report with exactly its keys, and every frame published reaches every viewer.
+//! prints the JSON report with exactly its keys, and every frame published reaches every viewer;
+//! a run with meetings (participants receiving each other) counts their deliveries too.
 
 use std::path::Path;
 use std::process::Command;
@@ -20,7 +21,7 @@ async fn a_tiny_loadtest_delivers_every_frame_and_reports_its_keys() {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/golden.fap");
     let args = ["--rooms", "1", "--viewers-per-room", "3", "--duration", "2s", "--json"];
     let run = {
-        let url = url.clone();
+        let (url, fixture) = (url.clone(), fixture.clone());
         tokio::task::spawn_blocking(move || {
             Command::new(env!("CARGO_BIN_EXE_facecast"))
                 .args(["loadtest", "--url", &url, "--publish"])
@@ -50,7 +51,26 @@ async fn a_tiny_loadtest_delivers_every_frame_and_reports_its_keys() {
     assert!(p50 > 0.0 && p50 <= max && max < 1000.0, "{stdout}");
     assert!(report["kbps_per_viewer"].as_f64().unwrap() > 0.0);
 
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/golden.fap");
+    // Meetings: 2 rooms of 2 participants and a viewer, 1 s: in each room the viewer gets both
+    // streams' 25 frames and each participant the other's 25, 100 a room.
+    let meeting = {
+        let (url, fixture) = (url.clone(), fixture.clone());
+        tokio::task::spawn_blocking(move || {
+            Command::new(env!("CARGO_BIN_EXE_facecast"))
+                .args(["loadtest", "--url", &url, "--publish"])
+                .arg(&fixture)
+                .args(["--rooms", "2", "--participants-per-room", "2", "--viewers-per-room", "1"])
+                .args(["--duration", "1s", "--json"])
+                .output()
+                .unwrap()
+        })
+    };
+    let out = tokio::time::timeout(Duration::from_secs(60), meeting).await.expect("bounded").unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!((&report["expected"], &report["delivered"]), (&200.into(), &200.into()), "{stdout}");
+
     let remote = Command::new(env!("CARGO_BIN_EXE_facecast"))
         .args(["loadtest", "--url", "http://192.0.2.1:80", "--duration", "1s", "--publish"])
         .arg(&fixture)

@@ -22,7 +22,7 @@ use serde::Serialize;
 use tokio::sync::Semaphore;
 use tokio::time::{Instant, sleep_until, timeout};
 
-use fap_codec::wire::WireDecoder;
+use fap_codec::wire::{WireDecoder, WireEncoder, WireOptions};
 use futures_util::{SinkExt, StreamExt};
 use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::Message;
@@ -30,7 +30,7 @@ use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 
 use crate::http::request_with_token;
 use crate::session::{control_event, data_event};
-use crate::{ClientError, Event, ParticipantClient, ServerUrl};
+use crate::{ClientError, Event, ServerUrl};
 
 /// How long connecting every socket may take.
 pub const SETUP_LIMIT: Duration = Duration::from_secs(120);
@@ -294,7 +294,8 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
                 let fps = options.fps;
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
-                    let c = ParticipantClient::connect(&url, &room, &participant_name(p), &token, None, fps).await;
+                    let hello = serde_json::json!({"type": "hello", "name": participant_name(p), "token": token});
+                    let c = LeanSocket::connect(&url, &room, "participant", hello, fps).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, p, c)
                 });
@@ -313,7 +314,8 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
                     (options.url.clone(), room.room.clone(), gate.clone(), progress.clone());
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
-                    let c = LeanViewer::connect(&url, &room).await;
+                    let hello = serde_json::json!({"type": "hello", "mode": "fap"});
+                    let c = LeanSocket::connect(&url, &room, "view", hello, FrameRate::per_second(25)).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, c)
                 });
@@ -445,7 +447,7 @@ fn may_stop(shared: &Shared, tally: &mut Tally, room: usize, own: Option<usize>)
 
 #[allow(clippy::too_many_arguments)]
 async fn participant(
-    mut client: ParticipantClient,
+    mut client: LeanSocket,
     room: usize,
     index: usize,
     shared: Arc<Shared>,
@@ -513,32 +515,51 @@ async fn participant(
         }
     }
     tally.expected = shared.expected_for(room, Some(index));
-    for message in client.close().await {
-        shared.errors.push(format!("{who}: {message}"));
-    }
+    client.close().await;
     tally
 }
 
-/// A viewer that reads its socket in the task that counts: no reader task and no channel hop per
-/// frame, unlike [`crate::ViewerClient`], so that thousands of them cost the load generator less
-/// than they cost the server. Same protocol, same decoding (`session::data_event`).
-struct LeanViewer {
+/// A participant or viewer socket read in the task that counts: no reader task and no channel hop
+/// per frame, unlike [`crate::ParticipantClient`] and [`crate::ViewerClient`], so that thousands
+/// of them cost the load generator less than they cost the server. Same protocol, same decoding
+/// (`session::control_event`, `session::data_event`).
+struct LeanSocket {
     socket: WebSocketStream<MaybeTlsStream<TcpStream>>,
     decoders: HashMap<u32, WireDecoder>,
     room: String,
     joined: Event,
+    encoder: Option<WireEncoder>,
+    fps: FrameRate,
+    packet: Vec<u8>,
+    key_wanted: bool,
 }
 
-impl LeanViewer {
-    async fn connect(url: &str, room: &str) -> Result<LeanViewer, ClientError> {
-        let ws_url = ServerUrl::parse(url)?.socket(room, "view");
+impl LeanSocket {
+    /// Opens `endpoint` (`participant` or `view`) of `room` and sends `hello`; frames sent are
+    /// encoded at `fps`.
+    async fn connect(
+        url: &str,
+        room: &str,
+        endpoint: &str,
+        hello: serde_json::Value,
+        fps: FrameRate,
+    ) -> Result<LeanSocket, ClientError> {
+        let ws_url = ServerUrl::parse(url)?.socket(room, endpoint);
         let connect = |error: String| ClientError::Connect { url: ws_url.clone(), error };
         let (mut socket, _) =
             tokio_tungstenite::connect_async(ws_url.as_str()).await.map_err(|e| connect(e.to_string()))?;
-        let hello = serde_json::json!({"type": "hello", "mode": "fap"}).to_string();
-        socket.send(Message::text(hello)).await.map_err(|e| connect(e.to_string()))?;
+        socket.send(Message::text(hello.to_string())).await.map_err(|e| connect(e.to_string()))?;
         let closed = Event::Closed { code: None, reason: String::new() };
-        let mut viewer = LeanViewer { socket, decoders: HashMap::new(), room: room.to_owned(), joined: closed };
+        let mut viewer = LeanSocket {
+            socket,
+            decoders: HashMap::new(),
+            room: room.to_owned(),
+            joined: closed,
+            encoder: None,
+            fps,
+            packet: Vec::new(),
+            key_wanted: false,
+        };
         let mut refusal = None;
         loop {
             match viewer.next_event().await {
@@ -571,7 +592,13 @@ impl LeanViewer {
                 Err(e) => return Some(Event::Closed { code: None, reason: e.to_string() }),
             };
             return Some(match message {
-                Message::Text(text) => control_event(&text, &mut self.decoders),
+                Message::Text(text) => {
+                    let event = control_event(&text, &mut self.decoders);
+                    if let Event::Error { need_key: true, .. } = &event {
+                        self.key_wanted = true;
+                    }
+                    event
+                }
                 Message::Binary(data) => data_event(&data, &mut self.decoders),
                 Message::Close(frame) => {
                     let (code, reason) =
@@ -581,6 +608,26 @@ impl LeanViewer {
                 Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => continue,
             });
         }
+    }
+
+    /// Encodes and sends one frame; a key packet when the server asked for one.
+    async fn send_frame(&mut self, frame: &FapFrame) -> Result<(), ClientError> {
+        let encoder = match &mut self.encoder {
+            Some(e) => e,
+            None => self.encoder.insert(
+                WireEncoder::new(self.fps, WireOptions::default()).map_err(|e| ClientError::Encode(e.to_string()))?,
+            ),
+        };
+        if std::mem::take(&mut self.key_wanted) {
+            encoder.request_key();
+        }
+        encoder.encode_into(frame, &mut self.packet).map_err(|e| ClientError::Encode(e.to_string()))?;
+        let packet = std::mem::take(&mut self.packet);
+        self.socket.send(Message::binary(packet)).await.map_err(|e| ClientError::Closed {
+            room: self.room.clone(),
+            code: None,
+            reason: e.to_string(),
+        })
     }
 
     /// Sends a close frame and waits for the server's, up to two seconds.
@@ -594,7 +641,7 @@ impl LeanViewer {
 }
 
 async fn viewer(
-    mut client: LeanViewer,
+    mut client: LeanSocket,
     room: usize,
     shared: Arc<Shared>,
     end: Instant,
