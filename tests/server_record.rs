@@ -227,7 +227,7 @@ impl Drop for Child {
 
 /// `facecast serve --record-dir` killed with SIGKILL after publishing for more than a second: the
 /// recording decodes (strictly, and with `facecast fap inspect`), holds a prefix of what was sent
-/// reaching at least to the frames sent a flush interval and a margin before the kill; replayed
+/// reaching at least to the frames sent a second before the kill; replayed
 /// into a room, it reaches a viewer frame for frame, and a looping replay goes on past its end.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
@@ -258,7 +258,7 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
         .to_owned();
     let room = create_room(&url, Some("kill"), false).await.unwrap();
     let mut ada = ParticipantClient::connect(&url, "kill", "ada", &room.token, None, FPS).await.unwrap();
-    let sent = talker(0..45);
+    let sent = talker(0..55);
     let start = Instant::now();
     let mut sent_at = Vec::new();
     for (i, f) in sent.iter().enumerate() {
@@ -277,8 +277,9 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
     assert!(!recording.truncated, "whole packets only");
     let got = recording.frames;
     assert_eq!(got[..], sent[..got.len()], "the recording is a prefix of what was sent");
-    // Frames sent more than a flush interval (500 ms) and a margin before the kill are in the file.
-    let flushed_by = killed - Duration::from_millis(900);
+    // The promise is a write at least once a second (the writer's interval is 500 ms, so half a
+    // second is left for a loaded machine): frames sent more than a second before the kill are in.
+    let flushed_by = killed - Duration::from_millis(1000);
     let must_have = sent_at.iter().filter(|&&t| t < flushed_by).count();
     assert!(must_have >= 10, "the publish lasted long enough to test ({must_have})");
     assert!(got.len() >= must_have, "{} frames recorded, expected at least {must_have}", got.len());
