@@ -25,6 +25,10 @@
 //! - [`rooms`]: the registry of rooms and their names; [`room`]: one room's streams and receivers,
 //!   the shared encoded bytes, late joiners' key packets.
 //! - [`receiver`]: one receiver's bounded queue, which skips to the next key packet on overflow.
+//! - [`record`]: `--record-dir`: each publish session written as a `.fcs` file by a writer task
+//!   (whole packets, at least once a second, on the blocking pool), and reading one back.
+//! - [`replay`]: a recording published into a room by a built-in participant at the file's rate,
+//!   once or looping; file names are confined to the record folder.
 //! - [`auth`]: tokens compared in constant time, the Origin allow-list.
 //! - [`render`]: the `texture` and `frame` viewer modes: one renderer per stream and setting,
 //!   shared by its viewers and running only while watched, drawing on the blocking pool
@@ -50,6 +54,8 @@ pub mod model_assets;
 pub mod protocol;
 pub mod receiver;
 pub mod render;
+pub mod record;
+pub mod replay;
 pub mod room;
 pub mod rooms;
 pub mod server;

@@ -39,6 +39,12 @@ pub struct Metrics {
     pub frames_rendered: AtomicU64,
     /// Textures composed for `texture` viewers (once per renderer).
     pub textures_composed: AtomicU64,
+    /// Recordings being written now.
+    pub recordings_open: AtomicU64,
+    /// Packets a recording skipped because its writer fell behind.
+    pub recording_packets_dropped: AtomicU64,
+    /// Replays playing now.
+    pub replays_running: AtomicU64,
 }
 
 /// Adds 1.
@@ -55,7 +61,7 @@ impl Metrics {
     /// The Prometheus text exposition, with what the rooms know added: how many there are, and
     /// the longest data queue any of their receivers has had.
     pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 16] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 19] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -72,6 +78,14 @@ impl Metrics {
             ("renderers", "gauge", "renderers running", &self.renderers),
             ("frames_rendered_total", "counter", "frames drawn for frame viewers", &self.frames_rendered),
             ("textures_composed_total", "counter", "textures composed for texture viewers", &self.textures_composed),
+            ("recordings_open", "gauge", "recordings being written", &self.recordings_open),
+            (
+                "recording_packets_dropped_total",
+                "counter",
+                "packets recordings skipped",
+                &self.recording_packets_dropped,
+            ),
+            ("replays_running", "gauge", "recorded files being replayed", &self.replays_running),
         ];
         let mut out = String::new();
         for (name, kind, help, value) in rows {

@@ -30,6 +30,7 @@ use crate::config::Limits;
 use crate::metrics::{self, Metrics};
 use crate::protocol::{ServerMessage, StreamId, StreamInfo, data_frame};
 use crate::receiver::{Pushed, ReceiverQueue};
+use crate::record::{RecordSink, SinkState};
 
 /// How a viewer wants its faces. `Texture` and `Frame` are rendered by `crate::render`, once per
 /// stream and setting, from each stream's [`StreamFeed`].
@@ -141,6 +142,8 @@ struct Stream {
     last_forced_key: Option<Instant>,
     /// The latest frame, for renderers.
     latest: watch::Sender<LatestFrame>,
+    /// Where the stream is being recorded (`record.rs`), if it is.
+    recorder: Option<RecordSink>,
 }
 
 impl Stream {
@@ -382,6 +385,7 @@ impl Room {
                 joiner_key: None,
                 last_forced_key: None,
                 latest: watch::Sender::new(None),
+                recorder: None,
             },
         );
         self.stream_set.send_modify(|v| *v += 1);
@@ -438,6 +442,20 @@ impl Room {
         let bytes = data_frame(stream_id, &stream.packet);
         stream.last_frame = Some(*frame);
         stream.latest.send_replace(Some((*frame, fps)));
+        if let Some(sink) = &mut stream.recorder {
+            match sink.push(&stream.packet, key) {
+                SinkState::Recording => {}
+                SinkState::NeedKey => {
+                    let now = Instant::now();
+                    let gap = self.limits.key_refresh_min_interval();
+                    if stream.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
+                        stream.last_forced_key = Some(now);
+                        stream.force_key();
+                    }
+                }
+                SinkState::Ended => stream.recorder = None,
+            }
+        }
         let mut overflowed = false;
         for r in s.receivers.values() {
             if r.packets
@@ -454,6 +472,14 @@ impl Room {
             s.refresh_keys(self.limits.key_refresh_min_interval());
         }
         Ok(())
+    }
+
+    fn attach_recorder(&self, stream_id: StreamId, sink: RecordSink) {
+        if let Some(stream) = self.lock().streams.get_mut(&stream_id) {
+            // The recording starts at a key packet: the next one, made now if frames came before.
+            stream.force_key();
+            stream.recorder = Some(sink);
+        }
     }
 
     fn leave_participant(&self, stream_id: StreamId) {
@@ -513,6 +539,12 @@ impl Publisher {
     /// Encodes `frame` once and queues it for every receiver. Never waits for a receiver.
     pub fn publish(&self, frame: &FapFrame, fps: FrameRate) -> Result<(), PublishError> {
         self.room.publish(self.stream, &self.name, frame, fps)
+    }
+
+    /// Records the stream from its next packet on, which is a key packet (`record.rs`). The
+    /// recording ends when the stream does.
+    pub fn record(&self, sink: RecordSink) {
+        self.room.attach_recorder(self.stream, sink);
     }
 
     /// The stream's tag.
