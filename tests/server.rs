@@ -15,36 +15,17 @@ use facecast_server::room::Room;
 use facecast_server::{Config, Limits, Server};
 use fap_codec::{FapFrame, FrameRate};
 use futures_util::StreamExt;
-use tokio::sync::oneshot;
+
+mod common;
+use common::{PATIENCE, TestServer, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
-/// The most any single wait in these tests may take.
-const PATIENCE: Duration = Duration::from_secs(20);
-
-struct TestServer {
-    url: String,
-    rooms: Arc<facecast_server::rooms::Rooms>,
-    metrics: Arc<facecast_server::metrics::Metrics>,
-    stop: Option<oneshot::Sender<()>>,
-    task: tokio::task::JoinHandle<()>,
-}
 
 impl TestServer {
     async fn start(limits: Limits) -> TestServer {
         let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, limits, ..Config::default() };
         let server = Server::bind(config).await.unwrap();
-        let url = format!("http://{}", server.local_addr());
-        let (rooms, metrics) = (server.rooms(), server.metrics());
-        let (stop, stopped) = oneshot::channel::<()>();
-        let task = tokio::spawn(async move {
-            server
-                .run(async move {
-                    let _ = stopped.await;
-                })
-                .await
-                .unwrap();
-        });
-        TestServer { url, rooms, metrics, stop: Some(stop), task }
+        TestServer::run(server)
     }
 
     /// A server whose limits let tests publish faster than real time.
@@ -55,17 +36,6 @@ impl TestServer {
     fn room(&self, name: &str) -> Arc<Room> {
         self.rooms.get(name).unwrap()
     }
-
-    async fn stop(mut self) {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        tokio::time::timeout(PATIENCE, self.task).await.expect("server stops").unwrap();
-    }
-}
-
-async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
-    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
 }
 
 /// The next event that is not a frame of another stream than `stream` (`None`: any).

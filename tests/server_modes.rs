@@ -16,18 +16,18 @@ use fap_codec::{FapFrame, FrameRate};
 use futures_util::{SinkExt, StreamExt};
 use peri_engine::Face;
 use tokio::net::TcpStream;
-use tokio::sync::oneshot;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
+
+mod common;
+use common::TestServer;
 
 const FPS: FrameRate = FrameRate::per_second(25);
 const PATIENCE: Duration = Duration::from_secs(30);
 
-struct TestServer {
-    url: String,
-    metrics: Arc<facecast_server::metrics::Metrics>,
-    stop: Option<oneshot::Sender<()>>,
-    task: tokio::task::JoinHandle<()>,
+/// `f`, or a panic naming `what` after this file's [`PATIENCE`] (renders are slow in debug builds).
+async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
+    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
 }
 
 fn synthetic_face() -> Arc<Face> {
@@ -39,18 +39,7 @@ impl TestServer {
         let limits = Limits { max_fps: 100_000, ..Limits::default() };
         let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, limits, ..Config::default() };
         let server = Server::bind_with_faces(config, Faces::single("default", synthetic_face())).await.unwrap();
-        let url = format!("http://{}", server.local_addr());
-        let metrics = server.metrics();
-        let (stop, stopped) = oneshot::channel::<()>();
-        let task = tokio::spawn(async move {
-            server
-                .run(async move {
-                    let _ = stopped.await;
-                })
-                .await
-                .unwrap();
-        });
-        TestServer { url, metrics, stop: Some(stop), task }
+        TestServer::run(server)
     }
 
     fn rendered(&self) -> u64 {
@@ -64,17 +53,6 @@ impl TestServer {
     fn renderers(&self) -> u64 {
         self.metrics.renderers.load(Ordering::Relaxed)
     }
-
-    async fn stop(mut self) {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        tokio::time::timeout(PATIENCE, self.task).await.expect("server stops").unwrap();
-    }
-}
-
-async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
-    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
 }
 
 async fn until(what: &str, mut done: impl FnMut() -> bool) {

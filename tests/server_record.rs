@@ -6,7 +6,6 @@
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use facecast_client::http::{create_room, request_with_token, start_replay};
@@ -18,15 +17,10 @@ use fap_codec::wire::{WireOptions, decode_file, encode_file};
 use fap_codec::{FapFrame, FrameRate};
 use tokio::sync::oneshot;
 
-const FPS: FrameRate = FrameRate::per_second(25);
-const PATIENCE: Duration = Duration::from_secs(20);
+mod common;
+use common::{TestServer, within};
 
-struct TestServer {
-    url: String,
-    metrics: Arc<facecast_server::metrics::Metrics>,
-    stop: Option<oneshot::Sender<()>>,
-    task: tokio::task::JoinHandle<()>,
-}
+const FPS: FrameRate = FrameRate::per_second(25);
 
 impl TestServer {
     async fn start(record_dir: Option<&Path>, admin_token: Option<&str>) -> TestServer {
@@ -43,30 +37,8 @@ impl TestServer {
             ..Config::default()
         };
         let server = Server::bind(config).await.unwrap();
-        let url = format!("http://{}", server.local_addr());
-        let metrics = server.metrics();
-        let (stop, stopped) = oneshot::channel::<()>();
-        let task = tokio::spawn(async move {
-            server
-                .run(async move {
-                    let _ = stopped.await;
-                })
-                .await
-                .unwrap();
-        });
-        TestServer { url, metrics, stop: Some(stop), task }
+        TestServer::run(server)
     }
-
-    async fn stop(mut self) {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        tokio::time::timeout(PATIENCE, self.task).await.expect("server stops").unwrap();
-    }
-}
-
-async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
-    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
 }
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -1,0 +1,53 @@
+//! What the server's end-to-end test files share: a real server on a loopback port, run in this
+//! process until the test stops it, and bounded waits. Each file uses what it needs.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use facecast_server::Server;
+use tokio::sync::oneshot;
+
+/// The most any single wait in these tests may take.
+pub const PATIENCE: Duration = Duration::from_secs(20);
+
+/// A bound server running on its own task.
+pub struct TestServer {
+    /// `http://127.0.0.1:PORT`.
+    pub url: String,
+    pub rooms: Arc<facecast_server::rooms::Rooms>,
+    pub metrics: Arc<facecast_server::metrics::Metrics>,
+    stop: Option<oneshot::Sender<()>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl TestServer {
+    /// Runs `server` until [`TestServer::stop`].
+    pub fn run(server: Server) -> TestServer {
+        let url = format!("http://{}", server.local_addr());
+        let (rooms, metrics) = (server.rooms(), server.metrics());
+        let (stop, stopped) = oneshot::channel::<()>();
+        let task = tokio::spawn(async move {
+            server
+                .run(async move {
+                    let _ = stopped.await;
+                })
+                .await
+                .unwrap();
+        });
+        TestServer { url, rooms, metrics, stop: Some(stop), task }
+    }
+
+    /// Shuts the server down gracefully and waits for it.
+    pub async fn stop(mut self) {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        tokio::time::timeout(PATIENCE, self.task).await.expect("server stops").unwrap();
+    }
+}
+
+/// `f`, or a panic naming `what` after [`PATIENCE`].
+pub async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
+    tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))
+}
