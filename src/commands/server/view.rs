@@ -23,7 +23,8 @@ pub struct ViewArgs {
     /// Whose stream to collect (may be left out when the room has one stream, or gets its first).
     #[arg(long, value_name = "NAME")]
     stream: Option<String>,
-    /// How the faces come: fap (the stream itself). The rendered modes come with a later issue.
+    /// How the faces come: fap (the stream itself). The server also serves texture and frame
+    /// viewers (docs/protocol.md); this command collects fap only so far.
     #[arg(long, value_enum, default_value_t = ModeArg::Fap)]
     mode: ModeArg,
     /// Stop after this many frames (default: when the participant leaves).
