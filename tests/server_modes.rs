@@ -4,6 +4,7 @@
 //! decoded with `image`. Every wait is bounded; sizes are small so that the unoptimised test
 //! build draws fast.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -468,5 +469,88 @@ async fn a_frame_viewer_gets_the_rate_it_asked_for() {
     assert!(numbers.windows(2).all(|w| w[1] > w[0]), "rising, skipping: {numbers:?}");
     v.close().await;
     ada.close().await;
+    server.stop().await;
+}
+
+/// `facecast view --mode frame|texture --out DIR` writes the images it received, which decode,
+/// and the texture mode's frames beside them.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn facecast_view_writes_the_rendered_images() {
+    let server = TestServer::start().await;
+    let room = create_room(&server.url, Some("cli"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "cli", "ada", &room.token, None, FPS).await.unwrap();
+    // Publish a changing smile in real time until the views are done.
+    let (done_tx, mut done_rx) = tokio::sync::oneshot::channel::<()>();
+    let publisher = tokio::spawn(async move {
+        let mut n = 0u32;
+        loop {
+            ada.send_frame(&smile(n, (n % 8) as i32)).await.unwrap();
+            n += 1;
+            tokio::select! {
+                _ = tokio::time::sleep(Duration::from_millis(40)) => {}
+                _ = &mut done_rx => break,
+            }
+        }
+        ada.close().await;
+    });
+    let view = |mode: &'static str, frames: &'static str, dir: PathBuf, url: String| {
+        tokio::task::spawn_blocking(move || {
+            std::process::Command::new(env!("CARGO_BIN_EXE_facecast"))
+                .args(["view", "--url", &url, "--room", "cli", "--stream", "ada", "--mode", mode, "--size", "48"])
+                .args(["--frames", frames, "--wait", "20", "--out", dir.to_str().unwrap()])
+                .output()
+                .unwrap()
+        })
+    };
+    let base = std::env::temp_dir().join(format!("facecast-modes-{}", std::process::id()));
+    let (frames_dir, texture_dir) = (base.join("frames"), base.join("texture"));
+    let _ = std::fs::remove_dir_all(&base);
+    let out = within("view --mode frame", view("frame", "3", frames_dir.clone(), server.url.clone())).await.unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(&frames_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 3, "{names:?}");
+    for name in &names {
+        assert!(name.ends_with("-frame.jpg"), "{name}");
+        let image = image::load_from_memory(&std::fs::read(frames_dir.join(name)).unwrap()).unwrap();
+        assert_eq!((image.width(), image.height()), (48, 48), "{name}");
+    }
+    // Texture mode: size does not apply there, and is refused naming the field.
+    let refused = within("view --mode texture --size", view("texture", "5", texture_dir.clone(), server.url.clone()))
+        .await
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("size"), "{}", String::from_utf8_lossy(&refused.stderr));
+    let url = server.url.clone();
+    let dir = texture_dir.clone();
+    let out = within(
+        "view --mode texture",
+        tokio::task::spawn_blocking(move || {
+            std::process::Command::new(env!("CARGO_BIN_EXE_facecast"))
+                .args(["view", "--url", &url, "--room", "cli", "--stream", "ada", "--mode", "texture"])
+                .args(["--frames", "10", "--wait", "20", "--out", dir.to_str().unwrap()])
+                .output()
+                .unwrap()
+        }),
+    )
+    .await
+    .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(&texture_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let key = names.iter().find(|n| n.ends_with("-key.jpg")).unwrap_or_else(|| panic!("no key image in {names:?}"));
+    let texture = image::load_from_memory(&std::fs::read(texture_dir.join(key)).unwrap()).unwrap();
+    let face = synthetic_face();
+    assert_eq!((texture.width(), texture.height()), (face.texture.width(), face.texture.height()));
+    let fap = std::fs::read_to_string(texture_dir.join("stream.fap")).unwrap();
+    assert!(fap.lines().next().is_some_and(|l| l.starts_with("2.1 ada 25 10")), "{}", &fap[..fap.len().min(80)]);
+    let _ = done_tx.send(());
+    publisher.await.unwrap();
+    let _ = std::fs::remove_dir_all(&base);
     server.stop().await;
 }

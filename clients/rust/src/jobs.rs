@@ -5,7 +5,7 @@ use std::time::Duration;
 use fap_codec::{FapFrame, FrameRate};
 use tokio::time::Instant;
 
-use crate::{ClientError, Event, ParticipantClient, StreamInfo, ViewerClient};
+use crate::{ClientError, Event, Image, ParticipantClient, StreamInfo, ViewMode, ViewerClient};
 
 /// How to publish.
 #[derive(Clone, Debug)]
@@ -100,6 +100,8 @@ pub struct ViewOptions {
     pub frames: Option<usize>,
     /// Give up waiting after this long with nothing to collect.
     pub timeout: Option<Duration>,
+    /// The mode to watch in (`fap` by default). In `frame` mode `frames` counts images.
+    pub mode: ViewMode,
 }
 
 /// One stream's frames, as a viewer received them.
@@ -111,6 +113,8 @@ pub struct Viewed {
     pub fps: FrameRate,
     /// The frames, in order.
     pub frames: Vec<FapFrame>,
+    /// The stream's rendered images, in order (`texture` and `frame` modes).
+    pub images: Vec<Image>,
 }
 
 fn pick(streams: &[StreamInfo], wanted: Option<&str>, room: &str) -> Result<Option<StreamInfo>, ClientError> {
@@ -130,17 +134,20 @@ fn pick(streams: &[StreamInfo], wanted: Option<&str>, room: &str) -> Result<Opti
 /// Watches `room` and collects one stream's frames until `frames` are in, its participant
 /// leaves, or the socket closes.
 pub async fn view(url: &str, room: &str, options: &ViewOptions) -> Result<Viewed, ClientError> {
-    let mut viewer = ViewerClient::connect(url, room, options.token.as_deref()).await?;
+    let mut viewer = ViewerClient::connect_with(url, room, options.token.as_deref(), &options.mode).await?;
+    let counts_images = options.mode.mode.as_deref() == Some("frame");
     let Event::Room { streams, .. } = &viewer.joined else { unreachable!("connect returns the room event") };
     let mut chosen = pick(streams, options.stream.as_deref(), room)?;
-    let mut viewed = Viewed { name: String::new(), fps: FrameRate::per_second(25), frames: Vec::new() };
+    let mut viewed =
+        Viewed { name: String::new(), fps: FrameRate::per_second(25), frames: Vec::new(), images: Vec::new() };
+    let collected = |v: &Viewed| if counts_images { v.images.len() } else { v.frames.len() };
     let wait = options.timeout.unwrap_or(Duration::MAX);
     loop {
-        if options.frames.is_some_and(|n| viewed.frames.len() >= n) {
+        if options.frames.is_some_and(|n| collected(&viewed) >= n) {
             break;
         }
         let event = match tokio::time::timeout(wait, viewer.next_event()).await {
-            Err(_) if viewed.frames.is_empty() => {
+            Err(_) if collected(&viewed) == 0 => {
                 return Err(ClientError::Closed {
                     room: room.to_owned(),
                     code: None,
@@ -158,9 +165,19 @@ pub async fn view(url: &str, room: &str, options: &ViewOptions) -> Result<Viewed
                 viewed.fps = fps;
                 viewed.frames.push(frame);
             }
+            Event::Image(image) if chosen.as_ref().is_some_and(|c| c.stream == image.stream) => {
+                viewed.images.push(image);
+            }
+            Event::Error { code, message, .. } if code == "bad_mode" || code == "render_unavailable" => {
+                return Err(ClientError::Closed {
+                    room: room.to_owned(),
+                    code: None,
+                    reason: format!("{code}: {message}"),
+                });
+            }
             Event::Left { stream, .. } if chosen.as_ref().is_some_and(|c| c.stream == stream) => break,
             Event::Closed { code, reason } => {
-                if viewed.frames.is_empty() {
+                if collected(&viewed) == 0 {
                     return Err(ClientError::Closed { room: room.to_owned(), code, reason });
                 }
                 break;

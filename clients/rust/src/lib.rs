@@ -5,7 +5,8 @@
 //!
 //! - [`ParticipantClient`]: join a room under a name with its token, send frames (encoded here
 //!   with the codec's stream encoder), raw packets or `.fap` text, and read what the room sends.
-//! - [`ViewerClient`]: watch a room; every stream's packets are decoded into frames.
+//! - [`ViewerClient`]: watch a room; every stream's packets are decoded into frames, and in the
+//!   `texture` and `frame` modes ([`ViewMode`]) the server's images arrive as [`Image`]s.
 //! - [`publish`] and [`view`]: the two jobs the CLI does with them: publish a file's frames paced
 //!   at their rate (optionally looping), and collect one stream's frames.
 //! - [`loadtest`]: rooms × participants × viewers against one server; latency percentiles,
@@ -32,5 +33,5 @@ mod url;
 
 pub use error::ClientError;
 pub use jobs::{PublishOptions, PublishReport, ViewOptions, Viewed, publish, view};
-pub use session::{Event, ParticipantClient, StreamInfo, ViewerClient};
+pub use session::{Event, Image, ImageKind, ParticipantClient, StreamInfo, ViewMode, ViewerClient};
 pub use url::ServerUrl;

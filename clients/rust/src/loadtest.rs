@@ -429,6 +429,8 @@ fn tally_event(
         Event::Closed { code, reason } => {
             shared.errors.push(format!("{who}: closed by the server ({code:?}: {reason})"));
         }
+        // The load generator watches in fap mode; an image would be the server's mistake.
+        Event::Image(image) => shared.errors.push(format!("{who}: stream {}: an image in fap mode", image.stream)),
         Event::Left { .. } => {}
     }
 }

@@ -81,6 +81,8 @@ pub enum Event {
         /// The data message's size in bytes (tag included).
         bytes: usize,
     },
+    /// A rendered image (`texture` and `frame` viewers).
+    Image(Image),
     /// A packet that did not decode (a delta before any key packet, say).
     Undecodable {
         /// The stream's tag.
@@ -95,6 +97,72 @@ pub enum Event {
         /// Its reason, or what broke.
         reason: String,
     },
+}
+
+/// What a rendered image is (`docs/protocol.md`, "Data: rendered images").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageKind {
+    /// A whole rendered frame (`frame` mode).
+    Frame,
+    /// The whole composed texture (`texture` mode); the patches that follow apply to it.
+    TextureKey,
+    /// A changed rectangle of the composed texture.
+    TexturePatch,
+}
+
+/// A rendered image as the server sent it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    /// The stream it shows.
+    pub stream: u32,
+    /// What it is.
+    pub kind: ImageKind,
+    /// Its file format: `jpeg`, `webp` or `png`.
+    pub format: &'static str,
+    /// The frame number it shows.
+    pub frame: u32,
+    /// Where it goes: x, y, width, height (a frame: 0, 0, its size).
+    pub rect: [u16; 4],
+    /// The image file.
+    pub bytes: Vec<u8>,
+}
+
+/// How a viewer asks for the faces (its hello's `mode`, `size`, `fps`, `format`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ViewMode {
+    /// `fap` (when `None`), `texture` or `frame`.
+    pub mode: Option<String>,
+    /// `frame`: the images' side, pixels.
+    pub size: Option<u32>,
+    /// `frame`: the most images a second.
+    pub fps: Option<u32>,
+    /// `texture` and `frame`: `jpeg`, `webp` or `png`.
+    pub format: Option<String>,
+}
+
+/// An image data frame's body after its tag 0: stream id (LEB128), kind, format, frame number (u32
+/// LE), rectangle (four u16 LE), the image file. `Err` names the byte that broke it.
+fn image_event(body: &[u8], offset: usize) -> Result<Image, String> {
+    let (stream, rest) = split_tag(body).ok_or(format!("byte {offset}: expected a stream id"))?;
+    let at = offset + body.len() - rest.len();
+    if rest.len() < 14 {
+        return Err(format!("byte {at}: expected kind, format, frame number and rectangle (14 bytes)"));
+    }
+    let kind = match rest[0] {
+        1 => ImageKind::Frame,
+        2 => ImageKind::TextureKey,
+        3 => ImageKind::TexturePatch,
+        k => return Err(format!("byte {at}: expected an image kind of 1 to 3, found {k}")),
+    };
+    let format = match rest[1] {
+        1 => "jpeg",
+        2 => "webp",
+        3 => "png",
+        f => return Err(format!("byte {}: expected an image format of 1 to 3, found {f}", at + 1)),
+    };
+    let frame = u32::from_le_bytes([rest[2], rest[3], rest[4], rest[5]]);
+    let rect = std::array::from_fn(|i| u16::from_le_bytes([rest[6 + 2 * i], rest[7 + 2 * i]]));
+    Ok(Image { stream, kind, format, frame, rect, bytes: rest[14..].to_vec() })
 }
 
 #[derive(Deserialize)]
@@ -150,6 +218,10 @@ pub(crate) fn control_event(text: &str, decoders: &mut HashMap<u32, WireDecoder>
 pub(crate) fn data_event(data: &[u8], decoders: &mut HashMap<u32, WireDecoder>) -> Event {
     match split_tag(data) {
         None => Event::Undecodable { stream: 0, error: "no stream tag".into() },
+        Some((0, body)) => match image_event(body, data.len() - body.len()) {
+            Ok(image) => Event::Image(image),
+            Err(error) => Event::Undecodable { stream: 0, error: format!("image frame, {error}") },
+        },
         Some((stream, packet)) => {
             let decoder = decoders.entry(stream).or_default();
             match decoder.decode(packet) {
@@ -366,9 +438,28 @@ impl std::fmt::Debug for ViewerClient {
 impl ViewerClient {
     /// Watches `room` in `fap` mode; `token` is the view token of a private room.
     pub async fn connect(url: &str, room: &str, token: Option<&str>) -> Result<ViewerClient, ClientError> {
-        let mut hello = serde_json::json!({"type": "hello", "mode": "fap"});
+        ViewerClient::connect_with(url, room, token, &ViewMode::default()).await
+    }
+
+    /// Watches `room` in the mode `mode` asks for.
+    pub async fn connect_with(
+        url: &str,
+        room: &str,
+        token: Option<&str>,
+        mode: &ViewMode,
+    ) -> Result<ViewerClient, ClientError> {
+        let mut hello = serde_json::json!({"type": "hello", "mode": mode.mode.as_deref().unwrap_or("fap")});
         if let Some(token) = token {
             hello["token"] = token.into();
+        }
+        if let Some(size) = mode.size {
+            hello["size"] = size.into();
+        }
+        if let Some(fps) = mode.fps {
+            hello["fps"] = fps.into();
+        }
+        if let Some(format) = &mode.format {
+            hello["format"] = format.as_str().into();
         }
         let mut conn = Connection::open(url, room, "view", hello).await?;
         let joined = conn.joined().await?;
