@@ -81,3 +81,40 @@ async fn a_tiny_loadtest_delivers_every_frame_and_reports_its_keys() {
     let _ = stop.send(());
     tokio::time::timeout(Duration::from_secs(20), task).await.unwrap().unwrap().unwrap();
 }
+
+/// In `frame` mode every image counts as a delivery of the frame it shows, and only the rate the
+/// viewers asked for is expected: 2 s at 25 fps watched at 10 fps by 2 viewers is 40 images.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_frame_mode_loadtest_times_the_rendered_images() {
+    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
+    let face =
+        peri_engine::Face::load_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/faces/synthetic")).unwrap();
+    let faces = facecast_server::Faces::single("default", std::sync::Arc::new(face));
+    let server = Server::bind_with_faces(config, faces).await.unwrap();
+    let url = format!("http://{}", server.local_addr());
+    let (stop, stopped) = oneshot::channel::<()>();
+    let task = tokio::spawn(server.run(async move {
+        let _ = stopped.await;
+    }));
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/golden.fap");
+    let run = tokio::task::spawn_blocking(move || {
+        Command::new(env!("CARGO_BIN_EXE_facecast"))
+            .args(["loadtest", "--url", &url, "--publish"])
+            .arg(&fixture)
+            .args(["--rooms", "1", "--viewers-per-room", "2", "--duration", "2s", "--json"])
+            .args(["--mode", "frame", "--size", "32", "--fps", "10"])
+            .output()
+            .unwrap()
+    });
+    let out = tokio::time::timeout(Duration::from_secs(60), run).await.expect("the load test is bounded").unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let report: serde_json::Value = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(report["expected"], 40, "{stdout}");
+    let delivered = report["delivered"].as_u64().unwrap();
+    assert!(delivered > 0 && delivered <= 44, "{stdout}");
+    assert_eq!(report["errors"], serde_json::json!([]), "{stdout}");
+    assert!(report["p50_ms"].as_f64().unwrap() > 0.0, "{stdout}");
+    let _ = stop.send(());
+    tokio::time::timeout(Duration::from_secs(20), task).await.unwrap().unwrap().unwrap();
+}

@@ -62,6 +62,9 @@ pub struct LoadtestOptions {
     pub allow_remote: bool,
     /// The server's admin token, if creating rooms needs one.
     pub admin_token: Option<String>,
+    /// How the viewers watch (participants always receive `fap`). In `frame` mode a delivery is a
+    /// rendered frame, timed from the publishing of the frame it shows.
+    pub view: crate::ViewMode,
 }
 
 /// Counters a progress display can read while the test runs.
@@ -210,6 +213,9 @@ struct Shared {
     /// How long receivers wait for stragglers: set when the first of them sees every publisher done.
     drain_until: Mutex<Option<Instant>>,
     errors: Errors,
+    /// The share of published frames a viewer should get: 1, or in `frame` mode the asked-for rate
+    /// over the stream's (a renderer draws at most that many; it skips the rest by design).
+    viewer_share: f64,
 }
 
 impl Shared {
@@ -217,7 +223,16 @@ impl Shared {
         self.finished.load(Ordering::Acquire) >= self.publishers
     }
 
+    /// What receiver `own` (a participant index; `None`: a viewer) of `room` should get.
     fn expected_for(&self, room: usize, own: Option<usize>) -> u64 {
+        let all = self.published_by_others(room, own);
+        match own {
+            Some(_) => all,
+            None => (all as f64 * self.viewer_share).floor() as u64,
+        }
+    }
+
+    fn published_by_others(&self, room: usize, own: Option<usize>) -> u64 {
         self.logs[room]
             .iter()
             .enumerate()
@@ -279,6 +294,10 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
         publishers: options.rooms * options.participants_per_room,
         drain_until: Mutex::new(None),
         errors: Errors { progress: progress.clone(), ..Errors::default() },
+        viewer_share: match (options.view.mode.as_deref(), options.view.fps) {
+            (Some("frame"), Some(asked)) => (f64::from(asked) / options.fps.as_f64()).min(1.0),
+            _ => 1.0,
+        },
     });
 
     // Connect everyone (participants first, so that viewers see every stream in their room message).
@@ -312,9 +331,9 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
             for _ in 0..options.viewers_per_room {
                 let (url, room, gate, progress) =
                     (options.url.clone(), room.room.clone(), gate.clone(), progress.clone());
+                let hello = viewer_hello(&options.view);
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
-                    let hello = serde_json::json!({"type": "hello", "mode": "fap"});
                     let c = LeanSocket::connect(&url, &room, "view", hello, FrameRate::per_second(25)).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, c)
@@ -429,10 +448,43 @@ fn tally_event(
         Event::Closed { code, reason } => {
             shared.errors.push(format!("{who}: closed by the server ({code:?}: {reason})"));
         }
-        // The load generator watches in fap mode; an image would be the server's mistake.
-        Event::Image(image) => shared.errors.push(format!("{who}: stream {}: an image in fap mode", image.stream)),
+        // A rendered frame is a delivery of the frame it shows; texture images only add bytes
+        // (texture viewers are timed by their packets).
+        Event::Image(image) => {
+            tally.bytes += image.bytes.len() as u64;
+            if image.kind == crate::ImageKind::Frame {
+                let now = Instant::now();
+                let Some(&p) = names.get(&image.stream) else { return };
+                let Some(log) = shared.logs[room].get(p) else { return };
+                let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(image.frame as usize).copied();
+                match sent {
+                    Some(sent) => {
+                        let us = now.saturating_duration_since(sent).as_micros().max(1);
+                        let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
+                        tally.delivered += 1;
+                        progress.delivered.fetch_add(1, Ordering::Relaxed);
+                    }
+                    None => shared.errors.push(format!("{who}: image of frame {} of {p}, never sent", image.frame)),
+                }
+            }
+        }
         Event::Left { .. } => {}
     }
+}
+
+/// A viewer's hello for `view`.
+fn viewer_hello(view: &crate::ViewMode) -> serde_json::Value {
+    let mut hello = serde_json::json!({"type": "hello", "mode": view.mode.as_deref().unwrap_or("fap")});
+    if let Some(size) = view.size {
+        hello["size"] = size.into();
+    }
+    if let Some(fps) = view.fps {
+        hello["fps"] = fps.into();
+    }
+    if let Some(format) = &view.format {
+        hello["format"] = format.as_str().into();
+    }
+    hello
 }
 
 /// Whether a receiver may stop: publishing is over and it has everything, or the drain time is up.

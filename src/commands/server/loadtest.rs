@@ -37,9 +37,21 @@ pub struct LoadtestArgs {
     /// Participants in each room; each publishes FILE and receives the others.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     participants_per_room: u32,
-    /// What viewers receive: only `fap` exists yet.
-    #[arg(long, default_value = "fap")]
-    mode: String,
+    /// How viewers watch: fap (the streams; each frame is a delivery), texture (the streams and the
+    /// composed textures' changed rectangles; timed by the packets) or frame (frames rendered by the
+    /// server; each image is a delivery of the frame it shows, and frames beyond --fps are skipped
+    /// by design, so expected counts only --fps of them).
+    #[arg(long, value_enum, default_value_t = super::view::ModeArg::Fap)]
+    mode: super::view::ModeArg,
+    /// frame mode: the images' side, pixels.
+    #[arg(long, value_name = "PX")]
+    size: Option<u32>,
+    /// frame mode: the most images a second per stream (default: the stream's rate).
+    #[arg(long, value_name = "N")]
+    fps: Option<u32>,
+    /// texture and frame modes: the image format.
+    #[arg(long, value_enum)]
+    format: Option<super::view::FormatArg>,
     /// Print the report as JSON (p50_ms, p95_ms, p99_ms, max_ms, delivered, expected, dropped,
     /// kbps_per_viewer, errors). Exit 0 when nothing was dropped and nothing went wrong, 1 otherwise.
     #[arg(long)]
@@ -73,12 +85,6 @@ fn parse_duration(text: &str) -> Result<Duration, String> {
 /// Runs the load test; exit 0 when it ran (the figures say how well), 1 when frames were
 /// dropped or errors happened.
 pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
-    if args.mode != "fap" {
-        return Err(format!(
-            "--mode {}: only 'fap' exists yet (texture and frame come with the viewer modes)",
-            args.mode
-        ));
-    }
     let loaded = load::load(&args.publish)?;
     // Every socket is a file descriptor; the usual soft limit of 1024 would stop a test of a few
     // hundred viewers, so take the hard limit. Failing to is not fatal for a small test.
@@ -93,6 +99,7 @@ pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
         duration: args.duration,
         allow_remote: args.allow_remote,
         admin_token: args.admin_token,
+        view: super::view::view_mode(args.mode, args.size, args.fps, args.format),
     };
     let sockets = u64::from(args.rooms) * u64::from(args.viewers_per_room + args.participants_per_room);
     match limit {

@@ -74,6 +74,16 @@ pub enum FormatArg {
     Png,
 }
 
+/// The hello fields for a mode given on the command line.
+pub fn view_mode(mode: ModeArg, size: Option<u32>, fps: Option<u32>, format: Option<FormatArg>) -> ViewMode {
+    ViewMode {
+        mode: Some(mode.to_possible_value().map_or("fap".into(), |v| v.get_name().to_string())),
+        size,
+        fps,
+        format: format.and_then(|f| f.to_possible_value()).map(|v| v.get_name().to_string()),
+    }
+}
+
 /// Watches the room and writes or lists what one stream brings.
 pub fn run(args: ViewArgs) -> Result<ExitCode, String> {
     let rendered = args.mode != ModeArg::Fap;
@@ -81,12 +91,7 @@ pub fn run(args: ViewArgs) -> Result<ExitCode, String> {
         (Some(path), false) => Some(Format::from_extension(path)?),
         _ => None,
     };
-    let mode = ViewMode {
-        mode: Some(args.mode.to_possible_value().map_or("fap".into(), |v| v.get_name().to_string())),
-        size: args.size,
-        fps: args.fps,
-        format: args.format.and_then(|f| f.to_possible_value()).map(|v| v.get_name().to_string()),
-    };
+    let mode = view_mode(args.mode, args.size, args.fps, args.format);
     let options = ViewOptions {
         token: args.token,
         stream: args.stream,
