@@ -426,19 +426,8 @@ fn tally_event(
             }
         }
         Event::Frame { stream, frame, bytes, .. } => {
-            let now = Instant::now();
-            let Some(&p) = names.get(stream) else { return };
-            let Some(log) = shared.logs[room].get(p) else { return };
-            let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(frame.number as usize).copied();
-            match sent {
-                Some(sent) => {
-                    let us = now.saturating_duration_since(sent).as_micros().max(1);
-                    let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
-                    tally.delivered += 1;
-                    tally.bytes += *bytes as u64;
-                    progress.delivered.fetch_add(1, Ordering::Relaxed);
-                }
-                None => shared.errors.push(format!("{who}: frame {} of {} was never sent", frame.number, p)),
+            if deliver(*stream, frame.number, Instant::now(), names, tally, room, shared, progress, who) {
+                tally.bytes += *bytes as u64;
             }
         }
         Event::Error { code, message, .. } => shared.errors.push(format!("{who}: {code}: {message}")),
@@ -453,22 +442,42 @@ fn tally_event(
         Event::Image(image) => {
             tally.bytes += image.bytes.len() as u64;
             if image.kind == crate::ImageKind::Frame {
-                let now = Instant::now();
-                let Some(&p) = names.get(&image.stream) else { return };
-                let Some(log) = shared.logs[room].get(p) else { return };
-                let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(image.frame as usize).copied();
-                match sent {
-                    Some(sent) => {
-                        let us = now.saturating_duration_since(sent).as_micros().max(1);
-                        let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
-                        tally.delivered += 1;
-                        progress.delivered.fetch_add(1, Ordering::Relaxed);
-                    }
-                    None => shared.errors.push(format!("{who}: image of frame {} of {p}, never sent", image.frame)),
-                }
+                deliver(image.stream, image.frame, Instant::now(), names, tally, room, shared, progress, who);
             }
         }
         Event::Left { .. } => {}
+    }
+}
+
+/// Counts the arrival at `now` of frame `number` of `stream` (a packet, or an image showing it):
+/// its latency from the publishing of that frame, on the same clock. Whether it counted.
+#[allow(clippy::too_many_arguments)]
+fn deliver(
+    stream: u32,
+    number: u32,
+    now: Instant,
+    names: &HashMap<u32, usize>,
+    tally: &mut Tally,
+    room: usize,
+    shared: &Shared,
+    progress: &LoadtestProgress,
+    who: &str,
+) -> bool {
+    let Some(&p) = names.get(&stream) else { return false };
+    let Some(log) = shared.logs[room].get(p) else { return false };
+    let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(number as usize).copied();
+    match sent {
+        Some(sent) => {
+            let us = now.saturating_duration_since(sent).as_micros().max(1);
+            let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
+            tally.delivered += 1;
+            progress.delivered.fetch_add(1, Ordering::Relaxed);
+            true
+        }
+        None => {
+            shared.errors.push(format!("{who}: frame {number} of {p} was never sent"));
+            false
+        }
     }
 }
 
