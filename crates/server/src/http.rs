@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use axum::Json;
 use axum::Router;
-use axum::extract::ws::WebSocketUpgrade;
+use axum::extract::ws::{WebSocket, WebSocketUpgrade};
 use axum::extract::{ConnectInfo, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -239,12 +239,7 @@ async fn participant_socket(
     headers: HeaderMap,
     upgrade: WebSocketUpgrade,
 ) -> Response {
-    match admit(&app, &headers, &room) {
-        Ok(room) => limit_sizes(upgrade, &app)
-            .on_upgrade(move |socket| ws::participant::run(socket, app, room, peer.0))
-            .into_response(),
-        Err(refusal) => refusal,
-    }
+    session(app, &room, peer, &headers, upgrade, ws::participant::run)
 }
 
 async fn viewer_socket(
@@ -254,10 +249,25 @@ async fn viewer_socket(
     headers: HeaderMap,
     upgrade: WebSocketUpgrade,
 ) -> Response {
-    match admit(&app, &headers, &room) {
-        Ok(room) => limit_sizes(upgrade, &app)
-            .on_upgrade(move |socket| ws::viewer::run(socket, app, room, peer.0))
-            .into_response(),
+    session(app, &room, peer, &headers, upgrade, ws::viewer::run)
+}
+
+/// Admits an upgrade to `room` and hands the socket to `run` (a participant's or a viewer's
+/// session), or answers the refusal.
+fn session<Run, Session>(
+    app: Arc<AppState>,
+    room: &str,
+    peer: PeerAddr,
+    headers: &HeaderMap,
+    upgrade: WebSocketUpgrade,
+    run: Run,
+) -> Response
+where
+    Run: FnOnce(WebSocket, Arc<AppState>, Arc<Room>, std::net::SocketAddr) -> Session + Send + 'static,
+    Session: Future<Output = ()> + Send + 'static,
+{
+    match admit(&app, headers, room) {
+        Ok(room) => limit_sizes(upgrade, &app).on_upgrade(move |socket| run(socket, app, room, peer.0)).into_response(),
         Err(refusal) => refusal,
     }
 }
