@@ -349,15 +349,7 @@ fn peris(inputs: &Inputs, manifest: &Manifest, obj: &str, texture: &[u8]) -> Res
 
 /// Writes the folder, replacing the files of the same names.
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    for (path, bytes) in &generated.files {
-        let to = dir.join(path);
-        if let Some(parent) = to.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        std::fs::write(to, bytes)?;
-    }
-    Ok(())
+    peri_engine::face::DirFiles(dir.to_path_buf()).write_all(&generated.files)
 }
 
 fn f32s(p: [f64; 3]) -> [f32; 3] {

@@ -629,15 +629,7 @@ fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[(u32, u32); 3]]) -> String {
 
 /// Writes the folder (creating it), replacing the files of the same names.
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    for (path, bytes) in &generated.files {
-        let to = dir.join(path);
-        if let Some(parent) = to.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        std::fs::write(to, bytes)?;
-    }
-    Ok(())
+    peri_engine::face::DirFiles(dir.to_path_buf()).write_all(&generated.files)
 }
 
 /// `tools/assets/landmarks/astronaut.json` of this checkout.

@@ -135,14 +135,7 @@ pub fn generate() -> Generated {
 
 /// Writes the folder (creating it and `peris/`), replacing the files of the same names.
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
-    for (path, bytes) in &generated.files {
-        let file = dir.join(path);
-        if let Some(parent) = file.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        std::fs::write(file, bytes)?;
-    }
-    Ok(())
+    peri_engine::face::DirFiles(dir.to_path_buf()).write_all(&generated.files)
 }
 
 /// The FAP19/FAP20 value that takes the upper lid's middle [`design::CLOSE_OVER`] × IRISD0 down

@@ -3,7 +3,8 @@
 //!
 //! Reading goes through [`FaceFiles`], so the same loader reads a folder on disk ([`DirFiles`]) or
 //! files already in memory ([`MemoryFiles`]: the face embedded in the `facecast` binary). The engine
-//! opens no file except through these.
+//! opens no file except through these (and [`DirFiles::write_all`], which the face tools write
+//! their folders with).
 
 mod error;
 mod load;
@@ -50,6 +51,21 @@ pub trait FaceFiles {
 /// A face folder on disk.
 #[derive(Clone, Debug)]
 pub struct DirFiles(pub PathBuf);
+
+impl DirFiles {
+    /// Writes `files` (`(relative path, bytes)`) into the folder, creating it and the subfolders
+    /// they name, replacing files of the same names: how the face tools write their folders.
+    pub fn write_all(&self, files: &[(String, Vec<u8>)]) -> std::io::Result<()> {
+        for (path, bytes) in files {
+            let to = self.0.join(path);
+            if let Some(parent) = to.parent() {
+                std::fs::create_dir_all(parent)?;
+            }
+            std::fs::write(to, bytes)?;
+        }
+        Ok(())
+    }
+}
 
 impl FaceFiles for DirFiles {
     fn read(&self, path: &str, limit: u64) -> Result<Vec<u8>, FaceError> {
