@@ -115,6 +115,37 @@ pub fn wire_round_trip(data: &[u8]) {
     }
 }
 
+/// The header reader agrees with the decoder: on the packets cut from `data` (each one byte of
+/// length, then that many bytes), for as long as the decoder has not failed, every frame the
+/// decoder gives has the reader's number, time and key flag; and on the stream encoded from
+/// frames made from `data`, every packet's.
+pub fn wire_header(data: &[u8]) {
+    let (mut decoder, mut reader) = (wire::WireDecoder::new(), wire::PacketHeaderReader::new());
+    let mut rest = data;
+    while let Some((&len, tail)) = rest.split_first() {
+        let (packet, after) = tail.split_at(usize::from(len).min(tail.len()));
+        rest = after;
+        let header = reader.read(packet);
+        match decoder.decode(packet) {
+            Ok(frame) => {
+                let header = header.expect("the reader reads what the decoder decodes");
+                assert_eq!((header.number, header.time_us), (frame.number, frame.time_us));
+                assert_eq!(header.key, wire::is_key_packet(packet));
+            }
+            Err(_) => break,
+        }
+    }
+    let frames = frames_from_bytes(data);
+    let opts = WireOptions { quant: 0, key_interval: data.first().map_or(0, |&b| u32::from(b % 40)) };
+    let mut encoder = wire::WireEncoder::new(FrameRate::per_second(25), opts).expect("valid options");
+    let mut reader = wire::PacketHeaderReader::new();
+    for frame in &frames {
+        let packet = encoder.encode(frame).expect("valid frames encode");
+        let header = reader.read(&packet).expect("encoded packets read");
+        assert_eq!((header.number, header.time_us), (frame.number, frame.time_us));
+    }
+}
+
 /// Stream files: chunked feeding gives the same frames and error as whole.
 pub fn wire_chunking(data: &[u8]) {
     chunking_agrees(data, StreamFileDecoder::new);

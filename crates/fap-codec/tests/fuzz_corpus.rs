@@ -46,6 +46,11 @@ fn wire_chunking_corpus() {
 }
 
 #[test]
+fn wire_header_corpus() {
+    replay("wire_header", fuzz_checks::wire_header);
+}
+
+#[test]
 fn fba_round_trip_corpus() {
     replay("fba_round_trip", fuzz_checks::fba_round_trip);
 }

@@ -19,7 +19,7 @@ mod predictor;
 mod range_coder;
 mod syntax;
 
-pub use decoder::{MAX_PACKET_LEN, WireDecoder, is_key_packet};
+pub use decoder::{MAX_PACKET_LEN, PacketHeader, PacketHeaderReader, WireDecoder, is_key_packet};
 pub use encoder::{WireEncoder, WireOptions};
 pub use error::{WireEncodeError, WireError, WireErrorKind};
 pub use file::{MAGIC, MAX_NAME_LEN, StreamFile, StreamFileDecoder, decode_file, encode_file, put_varint};

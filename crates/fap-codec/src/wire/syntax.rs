@@ -17,8 +17,6 @@ pub(crate) const VERSION: u32 = 0;
 /// Adaptive contexts; reset by every key packet.
 #[derive(Clone, Debug)]
 pub(crate) struct Contexts {
-    seq: SignedContexts,
-    time: SignedContexts,
     mask_changed: Prob,
     group_toggled: [Prob; 10],
     toggle: [Prob; 10],
@@ -43,8 +41,6 @@ impl Default for Contexts {
     #[inline]
     fn default() -> Self {
         Contexts {
-            seq: SignedContexts::default(),
-            time: SignedContexts::default(),
             mask_changed: Prob::new(),
             group_toggled: [Prob::new(); 10],
             toggle: [Prob::new(); 10],
@@ -65,14 +61,50 @@ pub(crate) struct KeyParams {
     pub fps: FrameRate,
 }
 
-/// Everything both ends must agree on between packets.
+/// What the packet header (key flag, key fields, sequence number, time) needs between packets: a
+/// small part of [`StreamState`], enough on its own to read every packet's frame number and time.
 #[derive(Clone, Debug)]
-pub(crate) struct StreamState {
+pub(crate) struct HeaderState {
     pub have_key: bool,
     pub key: KeyParams,
     key_seq: u32,
     key_time: u64,
     prev_seq: u32,
+    seq: SignedContexts,
+    time: SignedContexts,
+}
+
+impl Default for HeaderState {
+    fn default() -> Self {
+        HeaderState {
+            have_key: false,
+            key: KeyParams { quant: 0, fps: FrameRate::per_second(25) },
+            key_seq: 0,
+            key_time: 0,
+            prev_seq: 0,
+            seq: SignedContexts::default(),
+            time: SignedContexts::default(),
+        }
+    }
+}
+
+impl HeaderState {
+    fn reset(&mut self, key: KeyParams, seq: u32, time: u64) {
+        *self =
+            HeaderState { have_key: true, key, key_seq: seq, key_time: time, prev_seq: seq, ..HeaderState::default() };
+    }
+
+    /// The time a frame `seq` would have if it kept to the key packet's frame rate.
+    fn predicted_time(&self, seq: u32) -> u64 {
+        let elapsed = self.key.fps.frame_time_us(u64::from(seq.wrapping_sub(self.key_seq)));
+        self.key_time.saturating_add(elapsed)
+    }
+}
+
+/// Everything both ends must agree on between packets.
+#[derive(Clone, Debug)]
+pub(crate) struct StreamState {
+    pub header: HeaderState,
     mask: FapMask,
     viseme: Viseme,
     expression: Expression,
@@ -84,11 +116,7 @@ pub(crate) struct StreamState {
 impl Default for StreamState {
     fn default() -> Self {
         StreamState {
-            have_key: false,
-            key: KeyParams { quant: 0, fps: FrameRate::per_second(25) },
-            key_seq: 0,
-            key_time: 0,
-            prev_seq: 0,
+            header: HeaderState::default(),
             mask: FapMask::EMPTY,
             viseme: Viseme::default(),
             expression: Expression::default(),
@@ -102,23 +130,13 @@ impl Default for StreamState {
 impl StreamState {
     fn reset(&mut self, key: KeyParams, seq: u32, time: u64) {
         // Field by field and in place: the contexts are 15 KB, too big to rebuild and copy per key.
-        self.have_key = true;
-        self.key = key;
-        self.key_seq = seq;
-        self.key_time = time;
-        self.prev_seq = seq;
+        self.header.reset(key, seq, time);
         self.mask = FapMask::EMPTY;
         self.viseme = Viseme::default();
         self.expression = Expression::default();
         self.last_residual_zero = [true; FAP_COUNT];
         self.predictor.reset();
         self.ctx.reset();
-    }
-
-    /// The time a frame `seq` would have if it kept to the key packet's frame rate.
-    fn predicted_time(&self, seq: u32) -> u64 {
-        let elapsed = self.key.fps.frame_time_us(u64::from(seq.wrapping_sub(self.key_seq)));
-        self.key_time.saturating_add(elapsed)
     }
 }
 
@@ -140,20 +158,45 @@ pub(crate) fn code_packet<C: BitCoder>(
 ) -> Result<FapFrame, WireErrorKind> {
     let result = code_packet_inner(c, st, input, key);
     if result.is_err() {
-        st.have_key = false;
+        st.header.have_key = false;
     }
     result
 }
 
-fn code_packet_inner<C: BitCoder>(
+/// What a packet's header says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Header {
+    pub key: Option<KeyParams>,
+    pub seq: u32,
+    pub time: u64,
+}
+
+/// Codes a packet's header: the key flag, a key packet's fields, the sequence number and the time
+/// (encoding: `input`'s number and time, `key` as in [`code_packet`]). A key packet resets `h`;
+/// the caller resets the rest of its state. On a decoding error `h` is left needing a key packet.
+pub(crate) fn code_header<C: BitCoder>(
     c: &mut C,
-    st: &mut StreamState,
+    h: &mut HeaderState,
     input: &FapFrame,
     key: Option<KeyParams>,
-) -> Result<FapFrame, WireErrorKind> {
+) -> Result<Header, WireErrorKind> {
+    let result = code_header_inner(c, h, input, key);
+    if result.is_err() {
+        h.have_key = false;
+    }
+    result
+}
+
+fn code_header_inner<C: BitCoder>(
+    c: &mut C,
+    h: &mut HeaderState,
+    input: &FapFrame,
+    key: Option<KeyParams>,
+) -> Result<Header, WireErrorKind> {
     let mut key_flag = Prob::with_p0(KEY_FLAG_P0);
     let is_key = c.bit(&mut key_flag, key.is_some());
     let (seq, time);
+    let mut header_key = None;
     if is_key {
         let version = c.direct(VERSION, 2);
         if version != VERSION {
@@ -176,20 +219,22 @@ fn code_packet_inner<C: BitCoder>(
             return Err(WireError::invalid("a time below 2^62 µs", t));
         }
         time = t;
-        st.reset(KeyParams { quant, fps: FrameRate { numerator: num, denominator: den } }, seq, time);
+        let params = KeyParams { quant, fps: FrameRate { numerator: num, denominator: den } };
+        h.reset(params, seq, time);
+        header_key = Some(params);
     } else {
-        if !st.have_key {
+        if !h.have_key {
             return Err(WireErrorKind::NoKeyFrame);
         }
-        let expected = i64::from(st.prev_seq) + 1;
-        let d = code_signed(c, &mut st.ctx.seq, i64::from(input.number) - expected).map_err(too_long)?;
+        let expected = i64::from(h.prev_seq) + 1;
+        let d = code_signed(c, &mut h.seq, i64::from(input.number) - expected).map_err(too_long)?;
         let s = expected + d;
-        if s <= i64::from(st.prev_seq) || s > i64::from(u32::MAX) {
+        if s <= i64::from(h.prev_seq) || s > i64::from(u32::MAX) {
             return Err(WireError::invalid("a sequence number above the previous one", s));
         }
         seq = s as u32;
-        let predicted = st.predicted_time(seq);
-        let dt = code_signed(c, &mut st.ctx.time, i128_to_i64(i128::from(input.time_us) - i128::from(predicted)))
+        let predicted = h.predicted_time(seq);
+        let dt = code_signed(c, &mut h.time, i128_to_i64(i128::from(input.time_us) - i128::from(predicted)))
             .map_err(too_long)?;
         let t = i128::from(predicted) + i128::from(dt);
         if !(0..i128::from(MAX_TIME_US)).contains(&t) {
@@ -197,7 +242,21 @@ fn code_packet_inner<C: BitCoder>(
         }
         time = t as u64;
     }
-    st.prev_seq = seq;
+    h.prev_seq = seq;
+
+    Ok(Header { key: header_key, seq, time })
+}
+
+fn code_packet_inner<C: BitCoder>(
+    c: &mut C,
+    st: &mut StreamState,
+    input: &FapFrame,
+    key: Option<KeyParams>,
+) -> Result<FapFrame, WireErrorKind> {
+    let Header { key: new_key, seq, time } = code_header_inner(c, &mut st.header, input, key)?;
+    if let Some(params) = new_key {
+        st.reset(params, seq, time);
+    }
 
     let mask = code_mask(c, st, input.mask);
     let mut out = FapFrame { number: seq, time_us: time, mask, ..FapFrame::default() };
@@ -310,7 +369,7 @@ fn code_values<C: BitCoder>(
     mask: FapMask,
     out: &mut FapFrame,
 ) -> Result<(), WireErrorKind> {
-    let quant = st.key.quant;
+    let quant = st.header.key.quant;
     // FAP1 and FAP2 are not low-level values.
     let low_level = FapMask::from_bits(mask.bits() & !0b11);
     let mut cands = Candidates::default();

@@ -216,3 +216,50 @@ fn a_key_packet_may_not_take_the_sequence_backwards() {
     let third = WireEncoder::new(FrameRate::per_second(25), WireOptions::default()).unwrap().encode(&b).unwrap();
     assert_eq!(d.decode(&third).unwrap().number, 2);
 }
+
+#[test]
+fn the_header_reader_gives_every_decoded_frames_number_and_time() {
+    for seed in 0..10 {
+        let frames = random_stream(seed, 300);
+        for interval in [0, 1, 7, 250] {
+            let mut encoder = WireEncoder::new(
+                FrameRate { numerator: 30_000, denominator: 1001 },
+                WireOptions { quant: 0, key_interval: interval },
+            )
+            .unwrap();
+            let (mut decoder, mut reader) = (WireDecoder::new(), PacketHeaderReader::new());
+            for frame in &frames {
+                let packet = encoder.encode(frame).unwrap();
+                let decoded = decoder.decode(&packet).unwrap();
+                let header = reader.read(&packet).unwrap();
+                assert_eq!((header.number, header.time_us), (decoded.number, decoded.time_us), "seed {seed}");
+                assert_eq!(header.key, is_key_packet(&packet));
+                assert_eq!(Some(header.fps), decoder.fps());
+            }
+        }
+    }
+}
+
+#[test]
+fn the_header_reader_refuses_what_the_decoder_refuses_in_the_header() {
+    let [a, b] = example_frames();
+    let mut reader = PacketHeaderReader::new();
+    assert_eq!(reader.read(&EXAMPLE_DELTA), Err(WireErrorKind::NoKeyFrame));
+    assert_eq!(reader.read(&EXAMPLE_KEY).unwrap().number, a.number);
+    assert_eq!(reader.read(&EXAMPLE_DELTA).unwrap().time_us, b.time_us);
+    // The same key packet again would take the sequence back to 0.
+    assert!(reader.read(&EXAMPLE_KEY).is_err());
+    assert!(!reader.is_synced());
+    let huge = vec![0u8; MAX_PACKET_LEN + 1];
+    assert!(matches!(reader.read(&huge), Err(WireErrorKind::PacketTooLarge { .. })));
+    // Garbage never panics, and a packet the decoder takes has the decoder's number.
+    let mut s = 7u64;
+    for _ in 0..3000 {
+        let len = (lcg(&mut s) % 48) as usize;
+        let p: Vec<u8> = (0..len).map(|_| lcg(&mut s) as u8).collect();
+        let (mut d, mut r) = (WireDecoder::new(), PacketHeaderReader::new());
+        if let Ok(frame) = d.decode(&p) {
+            assert_eq!(r.read(&p).map(|h| h.number), Ok(frame.number));
+        }
+    }
+}
