@@ -52,7 +52,8 @@ async fn a_tiny_loadtest_delivers_every_frame_and_reports_its_keys() {
     assert!(report["kbps_per_viewer"].as_f64().unwrap() > 0.0);
 
     // Meetings: 2 rooms of 2 participants and a viewer, 1 s: in each room the viewer gets both
-    // streams' 25 frames and each participant the other's 25, 100 a room.
+    // streams' 25 frames and each participant the other's 25, 100 a room; every receiver decodes
+    // every FAP (the default reads packet headers only).
     let meeting = {
         let (url, fixture) = (url.clone(), fixture.clone());
         tokio::task::spawn_blocking(move || {
@@ -60,7 +61,7 @@ async fn a_tiny_loadtest_delivers_every_frame_and_reports_its_keys() {
                 .args(["loadtest", "--url", &url, "--publish"])
                 .arg(&fixture)
                 .args(["--rooms", "2", "--participants-per-room", "2", "--viewers-per-room", "1"])
-                .args(["--duration", "1s", "--json"])
+                .args(["--duration", "1s", "--decode", "frames", "--json"])
                 .output()
                 .unwrap()
         })

@@ -22,14 +22,12 @@ use serde::Serialize;
 use tokio::sync::Semaphore;
 use tokio::time::{Instant, sleep_until, timeout};
 
-use fap_codec::wire::{WireDecoder, WireEncoder, WireOptions};
+use fap_codec::wire::{PacketHeaderReader, WireDecoder, WireEncoder, WireOptions};
 use futures_util::{SinkExt, StreamExt};
-use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::Message;
-use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 
 use crate::http::request_with_token;
-use crate::session::{control_event, data_event};
+use crate::session::{Socket, control_event, data_event, open_socket, split_tag};
 use crate::{ClientError, Event, ServerUrl};
 
 /// How long connecting every socket may take.
@@ -65,6 +63,20 @@ pub struct LoadtestOptions {
     /// How the viewers watch (participants always receive `fap`). In `frame` mode a delivery is a
     /// rendered frame, timed from the publishing of the frame it shows.
     pub view: crate::ViewMode,
+    /// How much of each packet the receivers decode.
+    pub reading: Reading,
+}
+
+/// How much of each packet a load-test receiver decodes before it counts the delivery.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Reading {
+    /// The packet header: its frame number and time ([`PacketHeaderReader`]). A receiver then
+    /// costs the load generator a fraction of what it costs the server, which is what lets one
+    /// machine load a server with thousands of them.
+    #[default]
+    Headers,
+    /// Every FAP of every packet, as a viewer that draws the face does ([`WireDecoder`]).
+    Frames,
 }
 
 /// Counters a progress display can read while the test runs.
@@ -303,6 +315,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
     // Connect everyone (participants first, so that viewers see every stream in their room message).
     let wanted = (options.rooms * (options.participants_per_room + options.viewers_per_room)) as u64;
     let gate = Arc::new(Semaphore::new(CONNECT_CONCURRENCY));
+    let reading = options.reading;
     let connect = async {
         let mut participants = Vec::new();
         let mut tasks = tokio::task::JoinSet::new();
@@ -314,7 +327,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
                     let hello = serde_json::json!({"type": "hello", "name": participant_name(p), "token": token});
-                    let c = LeanSocket::connect(&url, &room, "participant", hello, fps).await;
+                    let c = LeanSocket::connect(&url, &room, "participant", hello, fps, reading).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, p, c)
                 });
@@ -334,7 +347,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
                 let hello = viewer_hello(&options.view);
                 tasks.spawn(async move {
                     let _permit = gate.acquire_owned().await;
-                    let c = LeanSocket::connect(&url, &room, "view", hello, FrameRate::per_second(25)).await;
+                    let c = LeanSocket::connect(&url, &room, "view", hello, FrameRate::per_second(25), reading).await;
                     progress.connected.fetch_add(1, Ordering::Relaxed);
                     (r, c)
                 });
@@ -449,6 +462,42 @@ fn tally_event(
     }
 }
 
+/// What a load-test socket got: an event, or (reading headers only) a packet's frame number.
+// An arrival is made and used once, on the stack; boxing the event would add an allocation to
+// every decoded frame.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+enum Arrival {
+    Event(Event),
+    Packet { stream: u32, number: u32, bytes: usize },
+}
+
+impl Arrival {
+    fn is_closed(&self) -> bool {
+        matches!(self, Arrival::Event(Event::Closed { .. }))
+    }
+}
+
+/// Counts one arrival, as [`tally_event`] counts an event.
+fn tally_arrival(
+    arrival: &Arrival,
+    names: &mut HashMap<u32, usize>,
+    tally: &mut Tally,
+    room: usize,
+    shared: &Shared,
+    progress: &LoadtestProgress,
+    who: &str,
+) {
+    match arrival {
+        Arrival::Event(event) => tally_event(event, names, tally, room, shared, progress, who),
+        &Arrival::Packet { stream, number, bytes } => {
+            if deliver(stream, number, Instant::now(), names, tally, room, shared, progress, who) {
+                tally.bytes += bytes as u64;
+            }
+        }
+    }
+}
+
 /// Counts the arrival at `now` of frame `number` of `stream` (a packet, or an image showing it):
 /// its latency from the publishing of that frame, on the same clock. Whether it counted.
 #[allow(clippy::too_many_arguments)]
@@ -544,11 +593,10 @@ async fn participant(
             break;
         }
         tokio::select! {
-            event = client.next_event() => match event {
-                Some(event) => {
-                    let closed = matches!(event, Event::Closed { .. });
-                    tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
-                    if closed {
+            arrival = client.next_arrival() => match arrival {
+                Some(arrival) => {
+                    tally_arrival(&arrival, &mut names, &mut tally, room, &shared, &progress, &who);
+                    if arrival.is_closed() {
                         if publishing {
                             shared.finished.fetch_add(1, Ordering::AcqRel);
                         }
@@ -587,8 +635,10 @@ async fn participant(
 /// of them cost the load generator less than they cost the server. Same protocol, same decoding
 /// (`session::control_event`, `session::data_event`).
 struct LeanSocket {
-    socket: WebSocketStream<MaybeTlsStream<TcpStream>>,
+    socket: Socket,
+    reading: Reading,
     decoders: HashMap<u32, WireDecoder>,
+    readers: HashMap<u32, PacketHeaderReader>,
     room: String,
     joined: Event,
     encoder: Option<WireEncoder>,
@@ -606,16 +656,18 @@ impl LeanSocket {
         endpoint: &str,
         hello: serde_json::Value,
         fps: FrameRate,
+        reading: Reading,
     ) -> Result<LeanSocket, ClientError> {
         let ws_url = ServerUrl::parse(url)?.socket(room, endpoint);
         let connect = |error: String| ClientError::Connect { url: ws_url.clone(), error };
-        let (mut socket, _) =
-            tokio_tungstenite::connect_async(ws_url.as_str()).await.map_err(|e| connect(e.to_string()))?;
+        let mut socket = open_socket(ws_url.as_str()).await.map_err(|e| connect(e.to_string()))?;
         socket.send(Message::text(hello.to_string())).await.map_err(|e| connect(e.to_string()))?;
         let closed = Event::Closed { code: None, reason: String::new() };
         let mut viewer = LeanSocket {
             socket,
+            reading,
             decoders: HashMap::new(),
+            readers: HashMap::new(),
             room: room.to_owned(),
             joined: closed,
             encoder: None,
@@ -625,7 +677,12 @@ impl LeanSocket {
         };
         let mut refusal = None;
         loop {
-            match viewer.next_event().await {
+            let event = match viewer.next_arrival().await {
+                Some(Arrival::Event(event)) => Some(event),
+                Some(Arrival::Packet { .. }) => continue,
+                None => None,
+            };
+            match event {
                 Some(room @ Event::Room { .. }) => {
                     viewer.joined = room;
                     return Ok(viewer);
@@ -647,29 +704,44 @@ impl LeanSocket {
         }
     }
 
-    /// The next event; `None` once the socket has ended.
-    async fn next_event(&mut self) -> Option<Event> {
+    /// The next arrival; `None` once the socket has ended.
+    async fn next_arrival(&mut self) -> Option<Arrival> {
         loop {
             let message = match self.socket.next().await? {
                 Ok(m) => m,
-                Err(e) => return Some(Event::Closed { code: None, reason: e.to_string() }),
+                Err(e) => return Some(Arrival::Event(Event::Closed { code: None, reason: e.to_string() })),
             };
             return Some(match message {
                 Message::Text(text) => {
                     let event = control_event(&text, &mut self.decoders);
-                    if let Event::Error { need_key: true, .. } = &event {
-                        self.key_wanted = true;
+                    match &event {
+                        Event::Error { need_key: true, .. } => self.key_wanted = true,
+                        Event::Left { stream, .. } => drop(self.readers.remove(stream)),
+                        _ => {}
                     }
-                    event
+                    Arrival::Event(event)
                 }
-                Message::Binary(data) => data_event(&data, &mut self.decoders),
+                Message::Binary(data) => self.packet(&data),
                 Message::Close(frame) => {
                     let (code, reason) =
                         frame.map_or((None, String::new()), |f| (Some(u16::from(f.code)), f.reason.to_string()));
-                    Event::Closed { code, reason }
+                    Arrival::Event(Event::Closed { code, reason })
                 }
                 Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => continue,
             });
+        }
+    }
+
+    /// A data message, read as far as `reading` says (images are always read whole).
+    fn packet(&mut self, data: &[u8]) -> Arrival {
+        match (self.reading, split_tag(data)) {
+            (Reading::Headers, Some((stream, packet))) if stream != 0 => {
+                match self.readers.entry(stream).or_default().read(packet) {
+                    Ok(header) => Arrival::Packet { stream, number: header.number, bytes: data.len() },
+                    Err(e) => Arrival::Event(Event::Undecodable { stream, error: format!("{e:?}") }),
+                }
+            }
+            _ => Arrival::Event(data_event(data, &mut self.decoders)),
         }
     }
 
@@ -720,11 +792,10 @@ async fn viewer(
     tokio::pin!(check);
     loop {
         tokio::select! {
-            event = client.next_event() => match event {
-                Some(event) => {
-                    let closed = matches!(event, Event::Closed { .. });
-                    tally_event(&event, &mut names, &mut tally, room, &shared, &progress, &who);
-                    if closed {
+            arrival = client.next_arrival() => match arrival {
+                Some(arrival) => {
+                    tally_arrival(&arrival, &mut names, &mut tally, room, &shared, &progress, &who);
+                    if arrival.is_closed() {
                         tally.expected = shared.expected_for(room, None);
                         return tally;
                     }

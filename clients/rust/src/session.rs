@@ -14,13 +14,14 @@ use serde::Deserialize;
 use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 use tokio_tungstenite::tungstenite::Message;
-use tokio_tungstenite::tungstenite::protocol::CloseFrame;
 use tokio_tungstenite::tungstenite::protocol::frame::coding::CloseCode;
+use tokio_tungstenite::tungstenite::protocol::{CloseFrame, WebSocketConfig};
 use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 
 use crate::{ClientError, ServerUrl};
 
-type Socket = WebSocketStream<MaybeTlsStream<TcpStream>>;
+/// A client's WebSocket.
+pub(crate) type Socket = WebSocketStream<MaybeTlsStream<TcpStream>>;
 
 /// How many events wait for the caller before the reader stops reading the socket.
 const EVENT_BUFFER: usize = 1024;
@@ -187,7 +188,7 @@ enum Control {
     },
 }
 
-fn split_tag(frame: &[u8]) -> Option<(u32, &[u8])> {
+pub(crate) fn split_tag(frame: &[u8]) -> Option<(u32, &[u8])> {
     let mut value: u64 = 0;
     for (i, &b) in frame.iter().enumerate().take(5) {
         value |= u64::from(b & 0x7f) << (7 * i);
@@ -278,11 +279,23 @@ struct Connection {
     room: String,
 }
 
+/// How much a socket reads at once. tungstenite zeroes this much of its read buffer before every
+/// read (128 KiB by default), which for a stream of few-byte packets was most of a read's cost;
+/// larger messages still arrive whole (the buffer grows to a frame's length).
+const READ_BUFFER_BYTES: usize = 4096;
+
+/// Opens a WebSocket to `url` with the client's socket settings.
+pub(crate) async fn open_socket(url: &str) -> Result<Socket, tokio_tungstenite::tungstenite::Error> {
+    let config = WebSocketConfig::default().read_buffer_size(READ_BUFFER_BYTES);
+    let (socket, _) = tokio_tungstenite::connect_async_with_config(url, Some(config), false).await?;
+    Ok(socket)
+}
+
 impl Connection {
     async fn open(url: &str, room: &str, endpoint: &str, hello: serde_json::Value) -> Result<Connection, ClientError> {
         let server = ServerUrl::parse(url)?;
         let ws_url = server.socket(room, endpoint);
-        let (socket, _) = tokio_tungstenite::connect_async(ws_url.as_str())
+        let socket = open_socket(ws_url.as_str())
             .await
             .map_err(|e| ClientError::Connect { url: ws_url.clone(), error: e.to_string() })?;
         let (mut sink, stream) = socket.split();

@@ -225,11 +225,16 @@ fn admit(app: &AppState, headers: &HeaderMap, room: &str) -> Result<Arc<Room>, R
         .ok_or_else(|| json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")))
 }
 
+/// How much a socket reads at once. tungstenite zeroes this much of its read buffer before every
+/// read (128 KiB by default): for the few-byte messages of a FAP stream that memset was most of
+/// the cost of a read. A larger message still arrives whole: the buffer grows to the frame's length.
+pub const READ_BUFFER_BYTES: usize = 4096;
+
 fn limit_sizes(upgrade: WebSocketUpgrade, app: &AppState) -> WebSocketUpgrade {
     // tungstenite stops at twice the limit (bounded memory); between the limit and that, the
     // socket code sees the message and closes with 1009 and a reason.
     let hard = app.limits.max_message_bytes.saturating_mul(2);
-    upgrade.max_message_size(hard).max_frame_size(hard)
+    upgrade.max_message_size(hard).max_frame_size(hard).read_buffer_size(READ_BUFFER_BYTES)
 }
 
 async fn participant_socket(
