@@ -29,6 +29,8 @@ pub struct Metrics {
     pub packets_sent: AtomicU64,
     /// Bytes of data messages written to sockets.
     pub bytes_sent: AtomicU64,
+    /// Writes to sockets (one carries every message that was ready).
+    pub socket_writes: AtomicU64,
     /// Data packets receivers skipped because their queue overflowed.
     pub packets_dropped: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
@@ -61,7 +63,7 @@ impl Metrics {
     /// The Prometheus text exposition, with what the rooms know added: how many there are, and
     /// the longest data queue any of their receivers has had.
     pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 19] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 20] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -73,6 +75,7 @@ impl Metrics {
             ("rate_limited_frames_total", "counter", "frames over the fps cap", &self.rate_limited_frames),
             ("packets_sent_total", "counter", "data messages written to sockets", &self.packets_sent),
             ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
+            ("socket_writes_total", "counter", "writes of ready messages to sockets", &self.socket_writes),
             ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
             ("renderers", "gauge", "renderers running", &self.renderers),

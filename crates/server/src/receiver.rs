@@ -59,6 +59,22 @@ struct QueueState {
     closed: Option<CloseReason>,
 }
 
+impl QueueState {
+    fn move_ready(&mut self, out: &mut Vec<Outgoing>, max: usize) {
+        while out.len() < max {
+            let Some(item) = self.items.pop_front() else { break };
+            match item {
+                Outgoing::Control(_) => self.control_len -= 1,
+                Outgoing::Data(_) => {
+                    self.data_len -= 1;
+                    self.data_streams.pop_front();
+                }
+            }
+            out.push(item);
+        }
+    }
+}
+
 /// The bounded queue. See the module documentation.
 #[derive(Debug)]
 pub struct ReceiverQueue {
@@ -191,23 +207,22 @@ impl ReceiverQueue {
                     state.data_streams.clear();
                     return if out.is_empty() { Err(reason) } else { Ok(()) };
                 }
-                while out.len() < max {
-                    let Some(item) = state.items.pop_front() else { break };
-                    match item {
-                        Outgoing::Control(_) => state.control_len -= 1,
-                        Outgoing::Data(_) => {
-                            state.data_len -= 1;
-                            state.data_streams.pop_front();
-                        }
-                    }
-                    out.push(item);
-                }
+                state.move_ready(out, max);
                 if !out.is_empty() {
                     return Ok(());
                 }
             }
             // One consumer: a notification that came while we looked is kept as a permit.
             self.ready.notified().await;
+        }
+    }
+
+    /// Moves what is queued into `out`, up to `max` items, without waiting; nothing once the
+    /// receiver is closed ([`next_batch`](Self::next_batch) says how it closes).
+    pub fn take_ready(&self, out: &mut Vec<Outgoing>, max: usize) {
+        let mut s = self.lock();
+        if s.closed.is_none() {
+            s.move_ready(out, max);
         }
     }
 

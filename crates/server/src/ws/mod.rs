@@ -8,6 +8,7 @@ pub mod participant;
 pub mod viewer;
 
 use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
 use futures_util::stream::SplitSink;
@@ -190,12 +191,22 @@ async fn send_loop(
     ping_interval: std::time::Duration,
     metrics: Arc<Metrics>,
 ) {
-    let mut batch = Vec::with_capacity(64);
+    const BATCH: usize = 64;
+    let mut batch = Vec::with_capacity(BATCH);
     let mut ping = tokio::time::interval_at(Instant::now() + ping_interval, ping_interval);
     loop {
         tokio::select! {
-            next = queue.next_batch(&mut batch, 64) => match next {
+            next = queue.next_batch(&mut batch, BATCH) => match next {
                 Ok(()) => {
+                    if batch.len() < BATCH {
+                        // Let the tasks that are ready run first: in a meeting the other
+                        // publishers' frames of this tick arrive meanwhile and go out in the same
+                        // write, one system call instead of one per stream.
+                        tokio::task::yield_now().await;
+                        queue.take_ready(&mut batch, BATCH);
+                    }
+                    // Counted once a batch: the counters are shared by every socket's task.
+                    let (mut packets, mut bytes_out) = (0, 0);
                     for item in batch.drain(..) {
                         let message = match item {
                             Outgoing::Control(json) => match Utf8Bytes::try_from(json) {
@@ -203,8 +214,8 @@ async fn send_loop(
                                 Err(_) => continue,
                             },
                             Outgoing::Data(bytes) => {
-                                metrics::inc(&metrics.packets_sent);
-                                metrics.bytes_sent.fetch_add(bytes.len() as u64, std::sync::atomic::Ordering::Relaxed);
+                                packets += 1;
+                                bytes_out += bytes.len() as u64;
                                 Message::Binary(bytes)
                             }
                         };
@@ -213,6 +224,9 @@ async fn send_loop(
                             return;
                         }
                     }
+                    metrics.packets_sent.fetch_add(packets, Ordering::Relaxed);
+                    metrics.bytes_sent.fetch_add(bytes_out, Ordering::Relaxed);
+                    metrics::inc(&metrics.socket_writes);
                     if sink.flush().await.is_err() {
                         queue.close(close::NORMAL, "");
                         return;
