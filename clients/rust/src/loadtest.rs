@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, RwLock};
 use std::time::Duration;
 
+use bytes::Bytes;
 use fap_codec::{FapFrame, FrameRate};
 use hdrhistogram::Histogram;
 use serde::Serialize;
@@ -36,6 +37,8 @@ pub const SETUP_LIMIT: Duration = Duration::from_secs(120);
 pub const DRAIN_LIMIT: Duration = Duration::from_secs(5);
 /// Sockets connecting at once.
 const CONNECT_CONCURRENCY: usize = 64;
+/// Deliveries a receiver counts before it adds them to the shared progress counter.
+const PROGRESS_STEP: u64 = 32;
 /// Distinct error messages kept in the report.
 const MAX_ERRORS: usize = 100;
 
@@ -134,6 +137,8 @@ pub enum LoadtestError {
     },
     /// Nothing to do, or nothing to publish.
     Nothing(&'static str),
+    /// The file to publish does not encode.
+    Encode(String),
     /// A room could not be created.
     CreateRoom {
         /// The room.
@@ -159,6 +164,7 @@ impl fmt::Display for LoadtestError {
                 write!(f, "{authority} is not a loopback address; load-testing another machine needs --allow-remote")
             }
             LoadtestError::Nothing(what) => write!(f, "nothing to test: {what}"),
+            LoadtestError::Encode(why) => write!(f, "the file to publish does not encode: {why}"),
             LoadtestError::CreateRoom { room, error } => write!(f, "cannot create room {room}: {error}"),
             LoadtestError::SetupTimedOut { connected, wanted } => write!(
                 f,
@@ -367,7 +373,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
     let start = Instant::now() + Duration::from_millis(200);
     let end = start + options.duration;
     progress.publishing.store(true, Ordering::Relaxed);
-    let frames = Arc::new(options.frames.clone());
+    let script = Arc::new(Script::new(&options.frames, options.fps, options.duration)?);
     let mut tasks = tokio::task::JoinSet::new();
     let mut publishers_running = 0;
     // Receivers that never connected: what they should have received counts as dropped.
@@ -376,9 +382,8 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
         match client {
             Ok(client) => {
                 publishers_running += 1;
-                let (shared, frames) = (shared.clone(), frames.clone());
-                let fps = options.fps;
-                tasks.spawn(participant(client, r, p, shared, frames, fps, start, end, progress.clone()));
+                let (shared, script) = (shared.clone(), script.clone());
+                tasks.spawn(participant(client, r, p, shared, script, start, end, progress.clone()));
             }
             Err(e) => {
                 shared.errors.push(format!("participant {} of room {r}: {e}", participant_name(p)));
@@ -520,7 +525,10 @@ fn deliver(
             let us = now.saturating_duration_since(sent).as_micros().max(1);
             let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
             tally.delivered += 1;
-            progress.delivered.fetch_add(1, Ordering::Relaxed);
+            // The progress counter is shared by every receiver: added to in steps.
+            if tally.delivered.is_multiple_of(PROGRESS_STEP) {
+                progress.delivered.fetch_add(PROGRESS_STEP, Ordering::Relaxed);
+            }
             true
         }
         None => {
@@ -563,8 +571,7 @@ async fn participant(
     room: usize,
     index: usize,
     shared: Arc<Shared>,
-    frames: Arc<Vec<FapFrame>>,
-    fps: FrameRate,
+    script: Arc<Script>,
     start: Instant,
     end: Instant,
     progress: Arc<LoadtestProgress>,
@@ -576,6 +583,7 @@ async fn participant(
         let joined = client.joined.clone();
         tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
     }
+    let fps = script.fps;
     let interval = Duration::from_secs_f64(f64::from(fps.denominator) / f64::from(fps.numerator.max(1)));
     let log = shared.logs[room][index].clone();
     let mut n: u32 = 0;
@@ -610,10 +618,8 @@ async fn participant(
                 if !publishing {
                     tick.as_mut().reset(Instant::now() + Duration::from_millis(50));
                 } else {
-                    let source = &frames[n as usize % frames.len()];
-                    let frame = FapFrame { number: n, time_us: fps.frame_time_us(u64::from(n)), ..*source };
                     log.write().unwrap_or_else(|e| e.into_inner()).push(Instant::now());
-                    if let Err(e) = client.send_frame(&frame).await {
+                    if let Err(e) = client.publish(&script, n).await {
                         shared.errors.push(format!("{who}: {e}"));
                         log.write().unwrap_or_else(|e| e.into_inner()).pop();
                         publishing = false;
@@ -628,6 +634,39 @@ async fn participant(
     tally.expected = shared.expected_for(room, Some(index));
     client.close().await;
     tally
+}
+
+/// What every participant publishes: the file's frames as it loops, renumbered 0, 1, 2, …, and
+/// their packets, encoded once for all participants (their encoders would all write the same
+/// bytes), for up to [`MAX_SCRIPTED`] frames.
+struct Script {
+    frames: Vec<FapFrame>,
+    fps: FrameRate,
+    packets: Vec<Bytes>,
+}
+
+/// The most frames encoded ahead (an hour at 25 fps); a longer run encodes on from a key packet.
+const MAX_SCRIPTED: u64 = 90_000;
+
+impl Script {
+    fn new(frames: &[FapFrame], fps: FrameRate, duration: Duration) -> Result<Script, LoadtestError> {
+        let count = (duration.as_secs_f64() * fps.as_f64()).ceil() as u64 + 1;
+        let mut script = Script { frames: frames.to_vec(), fps, packets: Vec::new() };
+        let mut encoder =
+            WireEncoder::new(fps, WireOptions::default()).map_err(|e| LoadtestError::Encode(e.to_string()))?;
+        for n in 0..count.min(MAX_SCRIPTED) as u32 {
+            let packet =
+                encoder.encode(&script.frame(n)).map_err(|e| LoadtestError::Encode(format!("frame {n}: {e}")))?;
+            script.packets.push(Bytes::from(packet));
+        }
+        Ok(script)
+    }
+
+    /// Frame `n`: the file's frame `n` modulo its length, numbered `n`, at its time.
+    fn frame(&self, n: u32) -> FapFrame {
+        let source = &self.frames[n as usize % self.frames.len()];
+        FapFrame { number: n, time_us: self.fps.frame_time_us(u64::from(n)), ..*source }
+    }
 }
 
 /// A participant or viewer socket read in the task that counts: no reader task and no channel hop
@@ -745,19 +784,30 @@ impl LeanSocket {
         }
     }
 
-    /// Encodes and sends one frame; a key packet when the server asked for one.
-    async fn send_frame(&mut self, frame: &FapFrame) -> Result<(), ClientError> {
-        let encoder = match &mut self.encoder {
-            Some(e) => e,
-            None => self.encoder.insert(
-                WireEncoder::new(self.fps, WireOptions::default()).map_err(|e| ClientError::Encode(e.to_string()))?,
-            ),
+    /// Sends frame `n` of `script`: its shared packet, or once the server asked for a key packet
+    /// (or the script's packets ran out) this socket's own encoding, from a key packet on.
+    async fn publish(&mut self, script: &Script, n: u32) -> Result<(), ClientError> {
+        let key_wanted = std::mem::take(&mut self.key_wanted);
+        let packet = match script.packets.get(n as usize) {
+            Some(packet) if self.encoder.is_none() && !key_wanted => packet.clone(),
+            _ => {
+                let encoder = match &mut self.encoder {
+                    Some(e) => e,
+                    // A new encoder's first packet is a key packet.
+                    None => self.encoder.insert(
+                        WireEncoder::new(self.fps, WireOptions::default())
+                            .map_err(|e| ClientError::Encode(e.to_string()))?,
+                    ),
+                };
+                if key_wanted {
+                    encoder.request_key();
+                }
+                encoder
+                    .encode_into(&script.frame(n), &mut self.packet)
+                    .map_err(|e| ClientError::Encode(e.to_string()))?;
+                Bytes::from(std::mem::take(&mut self.packet))
+            }
         };
-        if std::mem::take(&mut self.key_wanted) {
-            encoder.request_key();
-        }
-        encoder.encode_into(frame, &mut self.packet).map_err(|e| ClientError::Encode(e.to_string()))?;
-        let packet = std::mem::take(&mut self.packet);
         self.socket.send(Message::binary(packet)).await.map_err(|e| ClientError::Closed {
             room: self.room.clone(),
             code: None,
