@@ -412,6 +412,16 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
         }
     }
     let unreceived: u64 = missing.iter().map(|&(r, own)| shared.expected_for(r, own)).sum();
+    // The rooms go with the test (a server keeps at most `max_rooms`); a room that cannot be
+    // deleted expires by itself once empty.
+    for room in &rooms {
+        let path = format!("/api/rooms/{}", room.room);
+        match request_with_token(&options.url, "DELETE", &path, "", Some(&room.token)).await {
+            Ok((204 | 404, _)) => {}
+            Ok((status, answer)) => shared.errors.push(format!("deleting room {}: {status}: {answer}", room.room)),
+            Err(e) => shared.errors.push(format!("deleting room {}: {e}", room.room)),
+        }
+    }
     Ok(report(&tallies, unreceived, options, &shared))
 }
 

@@ -109,6 +109,9 @@ pub struct Limits {
     pub max_replay_file_bytes: u64,
     /// Replays playing at once, all rooms together.
     pub max_replays: usize,
+    /// A room made through `POST /api/rooms` is deleted once nobody has been in it for this long
+    /// (0: never). The demo room stays.
+    pub empty_room_ttl_ms: u64,
 }
 
 impl Default for Limits {
@@ -142,6 +145,7 @@ impl Default for Limits {
             max_recording_secs: 4 * 3600,
             max_replay_file_bytes: 64 * 1024 * 1024,
             max_replays: 16,
+            empty_room_ttl_ms: 600_000,
         }
     }
 }
@@ -159,6 +163,11 @@ impl Limits {
     pub fn ping_interval(&self) -> Duration {
         Duration::from_millis(self.ping_interval_ms.max(1))
     }
+    /// `empty_room_ttl_ms` as a duration; `None` when rooms never expire.
+    pub fn empty_room_ttl(&self) -> Option<Duration> {
+        (self.empty_room_ttl_ms > 0).then(|| Duration::from_millis(self.empty_room_ttl_ms))
+    }
+
     /// `idle_timeout_ms` as a duration.
     pub fn idle_timeout(&self) -> Duration {
         Duration::from_millis(self.idle_timeout_ms.max(1))

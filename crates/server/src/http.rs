@@ -9,7 +9,7 @@ use axum::extract::ws::{WebSocket, WebSocketUpgrade};
 use axum::extract::{ConnectInfo, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
+use axum::routing::{delete, get, post};
 use serde::{Deserialize, Serialize};
 
 use crate::model_assets::{Asset, PeriView};
@@ -31,6 +31,8 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/api/models/{model}", get(model_summary))
         .route("/api/models/{model}/{asset}", get(model_asset))
         .route("/api/models/{model}/peris/{peri}/{view}", get(peri_image))
+        .route("/api/rooms/{room}", delete(delete_room))
+        .route("/api/rooms/{room}/participants/{name}", delete(remove_participant))
         .route("/api/rooms/{room}/replay", post(start_replay))
         .route("/ws/{room}/participant", get(participant_socket))
         .route("/ws/{room}/view", get(viewer_socket))
@@ -166,6 +168,59 @@ fn bearer(headers: &HeaderMap) -> Option<&str> {
     headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "))
 }
 
+/// The room called `room`, if the request's bearer token is its join token or the admin token;
+/// `doing` says what needs it, for the refusal.
+fn owned_room(app: &AppState, headers: &HeaderMap, room: &str, doing: &str) -> Result<Arc<Room>, Response> {
+    let Some(room) = app.rooms.get(room) else {
+        return Err(json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")));
+    };
+    let offered = bearer(headers);
+    let admin = app
+        .config
+        .admin_token
+        .as_ref()
+        .is_some_and(|a| offered.is_some_and(|t| crate::auth::Token::from_secret(a.clone()).matches(t)));
+    if !admin && !room.check_join_token(offered) {
+        let message = format!("room {}: {doing} needs the room's join token (or the admin token)", room.name());
+        return Err(json_error(StatusCode::UNAUTHORIZED, "bad_token", message));
+    }
+    Ok(room)
+}
+
+/// `DELETE /api/rooms/{room}`: the room's join token (or the admin token) as a bearer token.
+async fn delete_room(State(app): State<Arc<AppState>>, Path(room): Path<String>, headers: HeaderMap) -> Response {
+    let room = match owned_room(&app, &headers, &room, "deleting it") {
+        Ok(room) => room,
+        Err(refused) => return refused,
+    };
+    // Another request may have deleted it meanwhile: that is the same outcome.
+    app.rooms.remove(room.name());
+    tracing::info!(room = room.name(), "room deleted");
+    StatusCode::NO_CONTENT.into_response()
+}
+
+/// `DELETE /api/rooms/{room}/participants/{name}`: removes a participant (a socket or a replay).
+async fn remove_participant(
+    State(app): State<Arc<AppState>>,
+    Path((room, name)): Path<(String, String)>,
+    headers: HeaderMap,
+) -> Response {
+    let room = match owned_room(&app, &headers, &room, "removing a participant") {
+        Ok(room) => room,
+        Err(refused) => return refused,
+    };
+    if room.remove_participant(&name, "removed by the room's owner") {
+        tracing::info!(room = room.name(), name, "participant removed");
+        StatusCode::NO_CONTENT.into_response()
+    } else {
+        json_error(
+            StatusCode::NOT_FOUND,
+            "no_participant",
+            format!("room {}: no participant named '{name}'", room.name()),
+        )
+    }
+}
+
 /// `POST /api/rooms/{room}/replay`: the room's join token (or the admin token) as a bearer token,
 /// and a [`replay::ReplayRequest`].
 async fn start_replay(
@@ -174,19 +229,10 @@ async fn start_replay(
     headers: HeaderMap,
     body: axum::body::Bytes,
 ) -> Response {
-    let Some(room) = app.rooms.get(&room) else {
-        return json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist"));
+    let room = match owned_room(&app, &headers, &room, "replaying") {
+        Ok(room) => room,
+        Err(refused) => return refused,
     };
-    let offered = bearer(&headers);
-    let admin = app
-        .config
-        .admin_token
-        .as_ref()
-        .is_some_and(|a| offered.is_some_and(|t| crate::auth::Token::from_secret(a.clone()).matches(t)));
-    if !admin && !room.check_join_token(offered) {
-        let message = format!("room {}: replaying needs the room's join token (or the admin token)", room.name());
-        return json_error(StatusCode::UNAUTHORIZED, "bad_token", message);
-    }
     let request: replay::ReplayRequest = match serde_json::from_slice(&body) {
         Ok(r) => r,
         Err(e) => return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}")),

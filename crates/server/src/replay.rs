@@ -98,6 +98,7 @@ impl ReplayError {
             ReplayError::Read(_) | ReplayError::Empty { .. } => "bad_recording",
             ReplayError::Join(JoinError::NameTaken { .. }) => "name_taken",
             ReplayError::Join(JoinError::Full { .. }) => "room_full",
+            ReplayError::Join(JoinError::Closed { .. }) => "no_room",
         }
     }
 }
@@ -241,6 +242,7 @@ async fn play(
     mut shutdown: Shutdown,
     _slot: ReplaySlot,
 ) {
+    let mut removed = publisher.removed();
     let mut ticks = tokio::time::interval(frame_interval(fps));
     ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut pass = 0u64;
@@ -248,6 +250,10 @@ async fn play(
         for index in 0..frames.len() {
             tokio::select! {
                 _ = shutdown.recv() => return,
+                _ = removed.wait_for(|gone| *gone) => {
+                    tracing::info!(room = publisher.room().name(), name = publisher.name(), "replay stopped");
+                    return;
+                }
                 _ = ticks.tick() => {}
             }
             let Some(frame) = looped_frame(&frames, fps, pass, index) else { return };

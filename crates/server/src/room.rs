@@ -28,7 +28,7 @@ use tokio::sync::watch;
 use crate::auth::Token;
 use crate::config::Limits;
 use crate::metrics::{self, Metrics};
-use crate::protocol::{ServerMessage, StreamId, StreamInfo, data_frame};
+use crate::protocol::{ServerMessage, StreamId, StreamInfo, close, data_frame};
 use crate::receiver::{Pushed, ReceiverQueue};
 use crate::record::{RecordSink, SinkState};
 
@@ -84,6 +84,11 @@ pub enum JoinError {
         /// The name.
         name: String,
     },
+    /// The room was closed (deleted, or expired) after the socket found it.
+    Closed {
+        /// The room.
+        room: String,
+    },
     /// The room has its most participants or viewers.
     Full {
         /// The room.
@@ -102,6 +107,7 @@ impl fmt::Display for JoinError {
                 write!(f, "room {room}: a participant named '{name}' is already publishing; choose another name")
             }
             JoinError::Full { room, limit, what } => write!(f, "room {room}: full ({limit} {what})"),
+            JoinError::Closed { room } => write!(f, "room {room} was closed"),
         }
     }
 }
@@ -144,6 +150,9 @@ struct Stream {
     latest: watch::Sender<LatestFrame>,
     /// Where the stream is being recorded (`record.rs`), if it is.
     recorder: Option<RecordSink>,
+    /// Set when the room's owner removes the participant, or the room closes: a built-in
+    /// participant (a replay) stops; a socket's receiver is closed beside it.
+    removed: watch::Sender<bool>,
 }
 
 impl Stream {
@@ -186,9 +195,17 @@ struct RoomState {
     streams: BTreeMap<StreamId, Stream>,
     receivers: BTreeMap<u64, ReceiverEntry>,
     viewers: usize,
+    /// Since when nobody has been in the room (`None` while someone is).
+    empty_since: Option<Instant>,
 }
 
 impl RoomState {
+    fn note_if_empty(&mut self) {
+        if self.streams.is_empty() && self.receivers.is_empty() && self.empty_since.is_none() {
+            self.empty_since = Some(Instant::now());
+        }
+    }
+
     fn broadcast_control(&self, message: &ServerMessage, except: Option<u64>) {
         let bytes = message.to_json();
         for (id, r) in &self.receivers {
@@ -222,6 +239,11 @@ pub struct Room {
     state: Mutex<RoomState>,
     /// Bumped whenever a stream starts or ends (renderers follow the room's streams by it).
     stream_set: watch::Sender<u64>,
+    /// Whether the room goes once it has been empty for `empty_room_ttl_ms` (rooms made through
+    /// the API do; the demo room and those an embedding inserts stay).
+    expires: bool,
+    /// Set once the room is deleted or expired: nobody joins it any more.
+    closed: std::sync::atomic::AtomicBool,
 }
 
 /// A room as `GET /api/rooms` lists it.
@@ -252,9 +274,58 @@ impl Room {
             view_token,
             limits,
             metrics,
-            state: Mutex::new(RoomState { next_stream: 1, ..RoomState::default() }),
+            state: Mutex::new(RoomState { next_stream: 1, empty_since: Some(Instant::now()), ..RoomState::default() }),
             stream_set: watch::Sender::new(0),
+            expires: false,
+            closed: std::sync::atomic::AtomicBool::new(false),
         }
+    }
+
+    /// The room, going once it has been empty for `empty_room_ttl_ms`.
+    pub fn expiring(mut self) -> Self {
+        self.expires = true;
+        self
+    }
+
+    /// How long the room has been empty at `now`, if it expires and is empty.
+    pub fn idle_for(&self, now: Instant) -> Option<Duration> {
+        if !self.expires {
+            return None;
+        }
+        self.lock().empty_since.map(|since| now.saturating_duration_since(since))
+    }
+
+    /// Closes the room: every receiver gets this close frame, every built-in participant stops,
+    /// and nobody joins it any more (the registry has dropped it already).
+    pub fn close(&self, code: u16, reason: &str) {
+        self.closed.store(true, std::sync::atomic::Ordering::Release);
+        let s = self.lock();
+        for st in s.streams.values() {
+            st.removed.send_replace(true);
+        }
+        for r in s.receivers.values() {
+            r.queue.close(code, reason);
+        }
+    }
+
+    /// Removes the participant called `name`: a socket is closed with 1008 and `reason`, a replay
+    /// stops; the others are told it left once it has. Whether there was one.
+    pub fn remove_participant(&self, name: &str, reason: &str) -> bool {
+        let s = self.lock();
+        let Some(stream) = s.streams.values().find(|st| st.info.name == name) else { return false };
+        stream.removed.send_replace(true);
+        let id = stream.info.stream;
+        for r in s.receivers.values().filter(|r| r.own == Some(id)) {
+            r.queue.close(close::POLICY, reason);
+        }
+        true
+    }
+
+    fn check_open(&self) -> Result<(), JoinError> {
+        if self.closed.load(std::sync::atomic::Ordering::Acquire) {
+            return Err(JoinError::Closed { room: self.name.clone() });
+        }
+        Ok(())
     }
 
     fn lock(&self) -> MutexGuard<'_, RoomState> {
@@ -350,6 +421,7 @@ impl Room {
         let id = s.next_receiver;
         s.next_receiver += 1;
         s.receivers.insert(id, ReceiverEntry { queue: queue.clone(), own, is_viewer, packets });
+        s.empty_since = None;
         if is_viewer {
             s.viewers += 1;
         }
@@ -359,6 +431,7 @@ impl Room {
     /// Joins as a participant: a stream under `name` for the face model `model`, and a receiver of
     /// every other stream. The others are told.
     pub fn join_participant(self: &Arc<Self>, name: &str, model: &str) -> Result<Participant, JoinError> {
+        self.check_open()?;
         let mut s = self.lock();
         if s.streams.values().any(|st| st.info.name == name) {
             return Err(JoinError::NameTaken { room: self.name.clone(), name: name.to_owned() });
@@ -386,6 +459,7 @@ impl Room {
                 last_forced_key: None,
                 latest: watch::Sender::new(None),
                 recorder: None,
+                removed: watch::Sender::new(false),
             },
         );
         self.stream_set.send_modify(|v| *v += 1);
@@ -400,6 +474,7 @@ impl Room {
     /// Joins as a view-only watcher. A `frame` viewer's queue holds `render_queue_images` images
     /// (they are large) and gets no packets; its images come from `crate::render`.
     pub fn join_viewer(self: &Arc<Self>, mode: ViewMode) -> Result<Receiver, JoinError> {
+        self.check_open()?;
         let mut s = self.lock();
         if s.viewers >= self.limits.max_viewers_per_room {
             return Err(JoinError::Full {
@@ -493,6 +568,7 @@ impl Room {
                 r.queue.forget_stream(stream_id);
             }
         }
+        s.note_if_empty();
     }
 
     fn remove_receiver(&self, id: u64) {
@@ -502,6 +578,7 @@ impl Room {
         {
             s.viewers -= 1;
         }
+        s.note_if_empty();
     }
 
     /// Closes every receiver with this code (server shutdown).
@@ -560,6 +637,15 @@ impl Publisher {
     /// The room.
     pub fn room(&self) -> &Arc<Room> {
         &self.room
+    }
+
+    /// Becomes true when the room's owner removes this participant or the room closes.
+    pub fn removed(&self) -> watch::Receiver<bool> {
+        let s = self.room.lock();
+        match s.streams.get(&self.stream) {
+            Some(st) => st.removed.subscribe(),
+            None => watch::Sender::new(true).subscribe(),
+        }
     }
 }
 

@@ -4,10 +4,12 @@
 use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use crate::auth::{RandomError, Token};
 use crate::config::Limits;
 use crate::metrics::Metrics;
+use crate::protocol::close;
 use crate::room::{Room, RoomSummary};
 
 /// The longest room or participant name.
@@ -85,11 +87,21 @@ impl Rooms {
         };
         let token = Token::random().map_err(CreateError::Random)?;
         let view_token = if private { Some(Token::random().map_err(CreateError::Random)?) } else { None };
-        self.insert(&name, token, view_token)
+        self.add(&name, token, view_token, true)
     }
 
-    /// Creates a room with tokens the caller chose (the demo room, tests).
+    /// Creates a room with tokens the caller chose (the demo room, tests); it does not expire.
     pub fn insert(&self, name: &str, token: Token, view_token: Option<Token>) -> Result<CreatedRoom, CreateError> {
+        self.add(name, token, view_token, false)
+    }
+
+    fn add(
+        &self,
+        name: &str,
+        token: Token,
+        view_token: Option<Token>,
+        expires: bool,
+    ) -> Result<CreatedRoom, CreateError> {
         if !is_valid_name(name) {
             return Err(CreateError::BadName(name.to_owned()));
         }
@@ -100,15 +112,39 @@ impl Rooms {
         if rooms.len() >= self.limits.max_rooms {
             return Err(CreateError::TooMany(self.limits.max_rooms));
         }
-        let room = Arc::new(Room::new(
-            name.to_owned(),
-            token.clone(),
-            view_token.clone(),
-            self.limits.clone(),
-            self.metrics.clone(),
-        ));
+        let room =
+            Room::new(name.to_owned(), token.clone(), view_token.clone(), self.limits.clone(), self.metrics.clone());
+        let room = Arc::new(if expires { room.expiring() } else { room });
         rooms.insert(name.to_owned(), room.clone());
         Ok(CreatedRoom { room, token, view_token })
+    }
+
+    /// Deletes the room called `name`: its sockets close with 1001 `room closed`, its replays
+    /// stop. The room, if there was one.
+    pub fn remove(&self, name: &str) -> Option<Arc<Room>> {
+        let room = self.lock().remove(name)?;
+        room.close(close::GOING_AWAY, "room closed");
+        Some(room)
+    }
+
+    /// Deletes every expiring room that has been empty for `ttl`; their names.
+    pub fn expire_idle(&self, ttl: Duration) -> Vec<String> {
+        let now = std::time::Instant::now();
+        let gone: Vec<Arc<Room>> = {
+            let mut rooms = self.lock();
+            let names: Vec<String> = rooms
+                .values()
+                .filter(|r| r.idle_for(now).is_some_and(|idle| idle >= ttl))
+                .map(|r| r.name().to_owned())
+                .collect();
+            names.iter().filter_map(|n| rooms.remove(n)).collect()
+        };
+        gone.iter()
+            .map(|room| {
+                room.close(close::GOING_AWAY, "room expired");
+                room.name().to_owned()
+            })
+            .collect()
     }
 
     /// The room called `name`.

@@ -143,6 +143,9 @@ impl Server {
         let Server { listener, state, trigger, demo_token: _ } = self;
         let grace = state.limits.shutdown_grace();
         let rooms = state.rooms.clone();
+        if let Some(ttl) = state.limits.empty_room_ttl() {
+            tokio::spawn(expire_rooms(rooms.clone(), ttl, trigger.subscribe()));
+        }
         let listener = CappedListener::new(listener, &state.limits, state.metrics.clone());
         let app = http::router(state).into_make_service_with_connect_info::<PeerAddr>();
         let fire = trigger.firer();
@@ -159,6 +162,22 @@ impl Server {
             tracing::warn!("sockets still open after {grace:?}; stopping anyway");
         }
         Ok(())
+    }
+}
+
+/// Deletes the rooms that have been empty for `ttl`, looking a few times per `ttl`.
+async fn expire_rooms(rooms: Arc<Rooms>, ttl: Duration, mut shutdown: Shutdown) {
+    let period = (ttl / 4).clamp(Duration::from_millis(50), Duration::from_secs(30));
+    let mut ticks = tokio::time::interval(period);
+    loop {
+        tokio::select! {
+            _ = shutdown.recv() => return,
+            _ = ticks.tick() => {
+                for name in rooms.expire_idle(ttl) {
+                    tracing::info!(room = name, "room expired: empty for {ttl:?}");
+                }
+            }
+        }
     }
 }
 

@@ -48,6 +48,9 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
         Err(e @ JoinError::Full { .. }) => {
             return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await;
         }
+        Err(e @ JoinError::Closed { .. }) => {
+            return refuse(socket, &app, close::GOING_AWAY, "no_room", e.to_string()).await;
+        }
     };
     tracing::debug!(room = rn, name, %peer, "participant joined");
     if let Some(dir) = &app.config.record_dir {

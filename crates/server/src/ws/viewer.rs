@@ -14,7 +14,7 @@ use crate::ingest::BadMessageWindow;
 use crate::metrics;
 use crate::protocol::{ServerMessage, close};
 use crate::render::ViewRequest;
-use crate::room::Room;
+use crate::room::{JoinError, Room};
 use crate::server::AppState;
 
 /// Runs one viewer socket to its end.
@@ -40,6 +40,9 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
     }
     let receiver = match room.join_viewer(request.mode) {
         Ok(r) => r,
+        Err(e @ JoinError::Closed { .. }) => {
+            return refuse(socket, &app, close::GOING_AWAY, "no_room", e.to_string()).await;
+        }
         Err(e) => return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await,
     };
     tracing::debug!(room = room.name(), %peer, "viewer joined");
