@@ -554,3 +554,47 @@ async fn facecast_view_writes_the_rendered_images() {
     let _ = std::fs::remove_dir_all(&base);
     server.stop().await;
 }
+
+/// At `max_renderers` a stream is refused with `render_unavailable`, once; when a renderer ends
+/// the refused stream is tried again, and its images come.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stream_refused_at_the_renderer_cap_is_rendered_once_one_ends() {
+    let limits = Limits { max_fps: 100_000, max_renderers: 1, ..Limits::default() };
+    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, limits, ..Config::default() };
+    let server = Server::bind_with_faces(config, Faces::single("default", synthetic_face())).await.unwrap();
+    let server = TestServer::run(server);
+    let room = create_room(&server.url, Some("capped"), false).await.unwrap();
+    let mut ada = ParticipantClient::connect(&server.url, "capped", "ada", &room.token, None, FPS).await.unwrap();
+    let mut ben = ParticipantClient::connect(&server.url, "capped", "ben", &room.token, None, FPS).await.unwrap();
+    for n in 0..3 {
+        ada.send_frame(&neutral(n)).await.unwrap();
+        ben.send_frame(&neutral(n)).await.unwrap();
+    }
+    let mut viewer = RawViewer::connect(&server.url, "capped", r#"{"type":"hello","mode":"frame","size":32}"#).await;
+    // Stream 1 (ada) gets the one renderer; stream 2 (ben) is refused.
+    let mut refusals = 0;
+    let mut seen = Vec::new();
+    while refusals == 0 || seen.is_empty() {
+        match viewer.next().await {
+            Message::Text(t) if t.contains("render_unavailable") => {
+                assert!(t.contains("stream ben") && t.contains("most renderers (1)"), "{t}");
+                refusals += 1;
+            }
+            Message::Binary(b) => seen.push(split_image_frame(&b).unwrap().expect("an image").0.stream),
+            _ => {}
+        }
+    }
+    assert!(seen.iter().all(|&s| s == 1), "only ada is drawn: {seen:?}");
+    ada.close().await;
+    // Ada's renderer ends; ben's stream is tried again and drawn, without a second refusal.
+    ben.send_frame(&neutral(3)).await.unwrap();
+    loop {
+        match viewer.next().await {
+            Message::Text(t) => assert!(!t.contains("render_unavailable"), "refused again: {t}"),
+            Message::Binary(b) if split_image_frame(&b).unwrap().expect("an image").0.stream == 2 => break,
+            _ => {}
+        }
+    }
+    ben.close().await;
+    server.stop().await;
+}

@@ -52,6 +52,11 @@ pub struct LoadtestArgs {
     /// texture and frame modes: the image format.
     #[arg(long, value_enum)]
     format: Option<super::view::FormatArg>,
+    /// How much of each packet a receiver decodes before it counts the delivery: headers (its frame
+    /// number and time, a fraction of a full decode, so that the load generator does not need more
+    /// CPU than the server it loads) or frames (every FAP, as a viewer that draws the face).
+    #[arg(long, value_enum, default_value_t = DecodeArg::Headers)]
+    decode: DecodeArg,
     /// Print the report as JSON (p50_ms, p95_ms, p99_ms, max_ms, delivered, expected, dropped,
     /// kbps_per_viewer, errors). Exit 0 when nothing was dropped and nothing went wrong, 1 otherwise.
     #[arg(long)]
@@ -62,6 +67,13 @@ pub struct LoadtestArgs {
     /// The server's admin token, if creating rooms needs one.
     #[arg(long, value_name = "TOKEN")]
     admin_token: Option<String>,
+}
+
+/// `--decode`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum DecodeArg {
+    Headers,
+    Frames,
 }
 
 fn parse_duration(text: &str) -> Result<Duration, String> {
@@ -100,6 +112,10 @@ pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
         allow_remote: args.allow_remote,
         admin_token: args.admin_token,
         view: super::view::view_mode(args.mode, args.size, args.fps, args.format),
+        reading: match args.decode {
+            DecodeArg::Headers => loadtest::Reading::Headers,
+            DecodeArg::Frames => loadtest::Reading::Frames,
+        },
     };
     let sockets = u64::from(args.rooms) * u64::from(args.viewers_per_room + args.participants_per_room);
     match limit {

@@ -118,6 +118,8 @@ pub struct RenderHub {
     /// One draw per core at a time, all renderers together.
     draws: Arc<Semaphore>,
     jobs: Mutex<HashMap<JobKey, Arc<Job>>>,
+    /// Bumped whenever a renderer ends, so that streams refused at `max_renderers` are tried again.
+    freed: watch::Sender<u64>,
 }
 
 /// A viewer following a room's streams with its renderers; stops (and unsubscribes) on drop.
@@ -136,7 +138,8 @@ impl RenderHub {
     /// A hub drawing with `faces`.
     pub fn new(faces: Faces, limits: Arc<Limits>, metrics: Arc<Metrics>) -> Self {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        RenderHub { faces, limits, metrics, draws: Arc::new(Semaphore::new(cores)), jobs: Mutex::default() }
+        let draws = Arc::new(Semaphore::new(cores));
+        RenderHub { faces, limits, metrics, draws, jobs: Mutex::default(), freed: watch::Sender::new(0) }
     }
 
     /// Whether it has any face to render with.
@@ -158,30 +161,46 @@ impl RenderHub {
 
     async fn follow_room(self: Arc<Self>, room: Arc<Room>, settings: RenderSettings, queue: Arc<ReceiverQueue>) {
         let mut changes = room.watch_streams();
+        let mut freed = self.freed.subscribe();
         let mut subscriptions: BTreeMap<StreamId, Subscription> = BTreeMap::new();
-        let mut refused: BTreeSet<StreamId> = BTreeSet::new();
+        // Streams without a face are not tried again; those refused at `max_renderers` are, when
+        // a renderer ends (the viewer is told once, and gets images from then on).
+        let mut no_face: BTreeSet<StreamId> = BTreeSet::new();
+        let mut busy: BTreeSet<StreamId> = BTreeSet::new();
         loop {
             changes.borrow_and_update();
+            freed.borrow_and_update();
             let feeds = room.stream_feeds();
-            subscriptions.retain(|id, _| feeds.iter().any(|f| f.info.stream == *id));
-            refused.retain(|id| feeds.iter().any(|f| f.info.stream == *id));
+            let present = |id: &StreamId| feeds.iter().any(|f| f.info.stream == *id);
+            subscriptions.retain(|id, _| present(id));
+            no_face.retain(present);
+            busy.retain(present);
             for feed in &feeds {
                 let id = feed.info.stream;
-                if subscriptions.contains_key(&id) || refused.contains(&id) {
+                if subscriptions.contains_key(&id) || no_face.contains(&id) {
                     continue;
                 }
                 match self.subscribe(&room, feed, settings, &queue) {
                     Ok(s) => {
+                        busy.remove(&id);
                         subscriptions.insert(id, s);
                     }
                     Err(e) => {
-                        refused.insert(id);
-                        queue.push_control(ServerMessage::error("render_unavailable", e.to_string()).to_json());
+                        let first = match e {
+                            SubscribeError::NoFace { .. } => no_face.insert(id),
+                            SubscribeError::Busy { .. } => busy.insert(id),
+                        };
+                        if first {
+                            queue.push_control(ServerMessage::error("render_unavailable", e.to_string()).to_json());
+                        }
                     }
                 }
             }
-            if changes.changed().await.is_err() {
-                return;
+            tokio::select! {
+                changed = changes.changed() => if changed.is_err() {
+                    return;
+                },
+                _ = freed.changed(), if !busy.is_empty() => {}
             }
         }
     }
@@ -254,7 +273,9 @@ impl RenderHub {
         if jobs.get(&job.key).is_some_and(|j| Arc::ptr_eq(j, job)) {
             jobs.remove(&job.key);
         }
+        drop(jobs);
         metrics::dec(&self.metrics.renderers);
+        self.freed.send_modify(|n| *n += 1);
     }
 
     /// The renderer's loop: wait for a new frame (or a viewer that needs a key), pace, draw on the
