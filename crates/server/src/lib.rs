@@ -47,6 +47,7 @@ pub mod auth;
 pub mod config;
 pub mod demo;
 pub mod faces;
+pub mod fap_table;
 pub mod http;
 pub mod ingest;
 pub mod metrics;
