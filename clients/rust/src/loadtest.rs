@@ -430,53 +430,6 @@ fn new_histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 600_000_000, 3).unwrap_or_else(|_| Histogram::new(3).expect("3 digits is valid"))
 }
 
-/// Counts one event for a receiver in room `room` (`own`: its own participant index).
-fn tally_event(
-    event: &Event,
-    names: &mut HashMap<u32, usize>,
-    tally: &mut Tally,
-    room: usize,
-    shared: &Shared,
-    progress: &LoadtestProgress,
-    who: &str,
-) {
-    match event {
-        Event::Room { streams, .. } => {
-            for s in streams {
-                if let Some(i) = participant_index(&s.name) {
-                    names.insert(s.stream, i);
-                }
-            }
-        }
-        Event::Joined(s) => {
-            if let Some(i) = participant_index(&s.name) {
-                names.insert(s.stream, i);
-            }
-        }
-        Event::Frame { stream, frame, bytes, .. } => {
-            if deliver(*stream, frame.number, Instant::now(), names, tally, room, shared, progress, who) {
-                tally.bytes += *bytes as u64;
-            }
-        }
-        Event::Error { code, message, .. } => shared.errors.push(format!("{who}: {code}: {message}")),
-        Event::Undecodable { stream, error } => {
-            shared.errors.push(format!("{who}: stream {stream}: undecodable packet: {error}"))
-        }
-        Event::Closed { code, reason } => {
-            shared.errors.push(format!("{who}: closed by the server ({code:?}: {reason})"));
-        }
-        // A rendered frame is a delivery of the frame it shows; texture images only add bytes
-        // (texture viewers are timed by their packets).
-        Event::Image(image) => {
-            tally.bytes += image.bytes.len() as u64;
-            if image.kind == crate::ImageKind::Frame {
-                deliver(image.stream, image.frame, Instant::now(), names, tally, room, shared, progress, who);
-            }
-        }
-        Event::Left { .. } => {}
-    }
-}
-
 /// What a load-test socket got: an event, or (reading headers only) a packet's frame number.
 // An arrival is made and used once, on the stack; boxing the event would add an allocation to
 // every decoded frame.
@@ -493,58 +446,94 @@ impl Arrival {
     }
 }
 
-/// Counts one arrival, as [`tally_event`] counts an event.
-fn tally_arrival(
-    arrival: &Arrival,
-    names: &mut HashMap<u32, usize>,
-    tally: &mut Tally,
+/// A receiver's bookkeeping while it runs: whose stream each stream id is, and its tally.
+struct Receipts<'a> {
+    who: String,
     room: usize,
-    shared: &Shared,
-    progress: &LoadtestProgress,
-    who: &str,
-) {
-    match arrival {
-        Arrival::Event(event) => tally_event(event, names, tally, room, shared, progress, who),
-        &Arrival::Packet { stream, number, bytes } => {
-            if deliver(stream, number, Instant::now(), names, tally, room, shared, progress, who) {
-                tally.bytes += bytes as u64;
+    shared: &'a Shared,
+    progress: &'a LoadtestProgress,
+    /// Stream id → the publishing participant's index.
+    names: HashMap<u32, usize>,
+    tally: Tally,
+}
+
+impl<'a> Receipts<'a> {
+    fn new(who: String, room: usize, shared: &'a Shared, progress: &'a LoadtestProgress, viewer: bool) -> Self {
+        let tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer };
+        Receipts { who, room, shared, progress, names: HashMap::new(), tally }
+    }
+
+    /// Counts one arrival: a packet read as far as its header, or an event.
+    fn arrival(&mut self, arrival: &Arrival) {
+        match arrival {
+            Arrival::Event(event) => self.event(event),
+            &Arrival::Packet { stream, number, bytes } => {
+                if self.deliver(stream, number, Instant::now()) {
+                    self.tally.bytes += bytes as u64;
+                }
             }
         }
     }
-}
 
-/// Counts the arrival at `now` of frame `number` of `stream` (a packet, or an image showing it):
-/// its latency from the publishing of that frame, on the same clock. Whether it counted.
-#[allow(clippy::too_many_arguments)]
-fn deliver(
-    stream: u32,
-    number: u32,
-    now: Instant,
-    names: &HashMap<u32, usize>,
-    tally: &mut Tally,
-    room: usize,
-    shared: &Shared,
-    progress: &LoadtestProgress,
-    who: &str,
-) -> bool {
-    let Some(&p) = names.get(&stream) else { return false };
-    let Some(log) = shared.logs[room].get(p) else { return false };
-    let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(number as usize).copied();
-    match sent {
-        Some(sent) => {
-            let us = now.saturating_duration_since(sent).as_micros().max(1);
-            let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
-            tally.delivered += 1;
-            // The progress counter is shared by every receiver: added to in steps.
-            if tally.delivered.is_multiple_of(PROGRESS_STEP) {
-                progress.delivered.fetch_add(PROGRESS_STEP, Ordering::Relaxed);
+    /// Counts one event.
+    fn event(&mut self, event: &Event) {
+        let who = &self.who;
+        match event {
+            Event::Room { streams, .. } => {
+                for s in streams {
+                    if let Some(i) = participant_index(&s.name) {
+                        self.names.insert(s.stream, i);
+                    }
+                }
             }
-            true
+            Event::Joined(s) => {
+                if let Some(i) = participant_index(&s.name) {
+                    self.names.insert(s.stream, i);
+                }
+            }
+            Event::Frame { stream, frame, bytes, .. } => {
+                if self.deliver(*stream, frame.number, Instant::now()) {
+                    self.tally.bytes += *bytes as u64;
+                }
+            }
+            Event::Error { code, message, .. } => self.shared.errors.push(format!("{who}: {code}: {message}")),
+            Event::Undecodable { stream, error } => {
+                self.shared.errors.push(format!("{who}: stream {stream}: undecodable packet: {error}"))
+            }
+            Event::Closed { code, reason } => {
+                self.shared.errors.push(format!("{who}: closed by the server ({code:?}: {reason})"));
+            }
+            // A rendered frame is a delivery of the frame it shows; texture images only add bytes
+            // (texture viewers are timed by their packets).
+            Event::Image(image) => {
+                self.tally.bytes += image.bytes.len() as u64;
+                if image.kind == crate::ImageKind::Frame {
+                    self.deliver(image.stream, image.frame, Instant::now());
+                }
+            }
+            Event::Left { .. } => {}
         }
-        None => {
-            shared.errors.push(format!("{who}: frame {number} of {p} was never sent"));
-            false
+    }
+
+    /// Counts the arrival at `now` of frame `number` of `stream` (a packet, or an image showing
+    /// it): its latency from the publishing of that frame, on the same clock. Whether it counted.
+    fn deliver(&mut self, stream: u32, number: u32, now: Instant) -> bool {
+        let Some(&p) = self.names.get(&stream) else { return false };
+        let Some(log) = self.shared.logs[self.room].get(p) else { return false };
+        let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(number as usize).copied();
+        let Some(sent) = sent else {
+            self.shared.errors.push(format!("{}: frame {number} of {p} was never sent", self.who));
+            return false;
+        };
+        let us = now.saturating_duration_since(sent).as_micros().max(1);
+        let tally = &mut self.tally;
+        let _ = tally.latency_us.record(u64::try_from(us).unwrap_or(u64::MAX));
+        tally.delivered += 1;
+        // The progress counter is shared by every receiver: added to in steps.
+        if tally.delivered.is_multiple_of(PROGRESS_STEP) {
+            self.progress.delivered.fetch_add(PROGRESS_STEP, Ordering::Relaxed);
         }
+        true
     }
 }
 
@@ -587,11 +576,9 @@ async fn participant(
     progress: Arc<LoadtestProgress>,
 ) -> Tally {
     let who = format!("participant {} of room {room}", participant_name(index));
-    let mut tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer: false };
-    let mut names = HashMap::new();
+    let mut receipts = Receipts::new(who, room, &shared, &progress, false);
     if let Event::Room { .. } = &client.joined {
-        let joined = client.joined.clone();
-        tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
+        receipts.event(&client.joined);
     }
     let fps = script.fps;
     let interval = Duration::from_secs_f64(f64::from(fps.denominator) / f64::from(fps.numerator.max(1)));
@@ -607,19 +594,19 @@ async fn participant(
             publishing = false;
             shared.finished.fetch_add(1, Ordering::AcqRel);
         }
-        if !publishing && may_stop(&shared, &mut tally, room, Some(index)) {
+        if !publishing && may_stop(&shared, &mut receipts.tally, room, Some(index)) {
             break;
         }
         tokio::select! {
             arrival = client.next_arrival() => match arrival {
                 Some(arrival) => {
-                    tally_arrival(&arrival, &mut names, &mut tally, room, &shared, &progress, &who);
+                    receipts.arrival(&arrival);
                     if arrival.is_closed() {
                         if publishing {
                             shared.finished.fetch_add(1, Ordering::AcqRel);
                         }
-                        tally.expected = shared.expected_for(room, Some(index));
-                        return tally;
+                        receipts.tally.expected = shared.expected_for(room, Some(index));
+                        return receipts.tally;
                     }
                 }
                 None => break,
@@ -630,7 +617,7 @@ async fn participant(
                 } else {
                     log.write().unwrap_or_else(|e| e.into_inner()).push(Instant::now());
                     if let Err(e) = client.publish(&script, n).await {
-                        shared.errors.push(format!("{who}: {e}"));
+                        shared.errors.push(format!("{}: {e}", receipts.who));
                         log.write().unwrap_or_else(|e| e.into_inner()).pop();
                         publishing = false;
                         shared.finished.fetch_add(1, Ordering::AcqRel);
@@ -641,9 +628,9 @@ async fn participant(
             }
         }
     }
-    tally.expected = shared.expected_for(room, Some(index));
+    receipts.tally.expected = shared.expected_for(room, Some(index));
     client.close().await;
-    tally
+    receipts.tally
 }
 
 /// What every participant publishes: the file's frames as it loops, renumbered 0, 1, 2, …, and
@@ -842,11 +829,8 @@ async fn viewer(
     end: Instant,
     progress: Arc<LoadtestProgress>,
 ) -> Tally {
-    let who = format!("a viewer of room {room}");
-    let mut tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer: true };
-    let mut names = HashMap::new();
-    let joined = client.joined.clone();
-    tally_event(&joined, &mut names, &mut tally, room, &shared, &progress, &who);
+    let mut receipts = Receipts::new(format!("a viewer of room {room}"), room, &shared, &progress, true);
+    receipts.event(&client.joined);
     // One timer for the whole run: it first fires at the end of publishing, then every 50 ms.
     let check = sleep_until(end);
     tokio::pin!(check);
@@ -854,25 +838,24 @@ async fn viewer(
         tokio::select! {
             arrival = client.next_arrival() => match arrival {
                 Some(arrival) => {
-                    tally_arrival(&arrival, &mut names, &mut tally, room, &shared, &progress, &who);
+                    receipts.arrival(&arrival);
                     if arrival.is_closed() {
-                        tally.expected = shared.expected_for(room, None);
-                        return tally;
+                        break;
                     }
                 }
                 None => break,
             },
             () = &mut check => {
-                if may_stop(&shared, &mut tally, room, None) {
+                if may_stop(&shared, &mut receipts.tally, room, None) {
                     break;
                 }
                 check.as_mut().reset(Instant::now() + Duration::from_millis(50));
             }
         }
     }
-    tally.expected = shared.expected_for(room, None);
+    receipts.tally.expected = shared.expected_for(room, None);
     client.close().await;
-    tally
+    receipts.tally
 }
 
 fn report(tallies: &[Tally], unreceived: u64, options: &LoadtestOptions, shared: &Shared) -> LoadtestReport {
