@@ -1,0 +1,56 @@
+// deform.js against the engine: the synthetic face's basis and the positions deform() gives for
+// frames that reach every stage (tests/web_vectors.rs writes them), within 1e-4.
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
+import { BasisError, deform, parseBasis } from "../js/deform.js";
+
+const dir = new URL("./vectors/", import.meta.url);
+const bytes = new Uint8Array(readFileSync(new URL("deform-synthetic.basis", dir)));
+const vector = JSON.parse(readFileSync(new URL("deform-synthetic.json", dir), "utf8"));
+
+/** A frame of the vectors' JSON in the decoder's form. */
+function frameOf(j) {
+  const mask = new Uint8Array(69);
+  const values = new Int32Array(69);
+  j.mask.forEach((n) => (mask[n] = 1));
+  j.mask.filter((n) => n >= 3).forEach((n, k) => (values[n] = j.values[k]));
+  const [vs1 = 0, vs2 = 0, blend = 0, vdef = 0] = j.viseme ?? [];
+  const [es1 = 0, i1 = 0, es2 = 0, i2 = 0, init = 0, edef = 0] = j.expression ?? [];
+  return {
+    mask,
+    values,
+    viseme: { select1: vs1, select2: vs2, blend, def: !!vdef },
+    expression: { select1: es1, intensity1: i1, select2: es2, intensity2: i2, init_face: !!init, def: !!edef },
+  };
+}
+
+test("the basis reads, with every rig section of the synthetic face", () => {
+  const basis = parseBasis(bytes);
+  assert.equal(basis.positions * 3, vector.rest.length);
+  assert.ok(basis.jaw && basis.head && basis.eyes[0] && basis.eyes[1] && basis.pupils[0] && basis.tongue);
+});
+
+for (const [k, { frame, positions }] of vector.frames.entries()) {
+  test(`frame ${k}: the positions the engine deforms to, within 1e-4`, () => {
+    const basis = parseBasis(bytes);
+    const rest = Float32Array.from(vector.rest);
+    const out = deform(basis, rest, frameOf(frame), new Float32Array(rest.length));
+    let worst = 0;
+    let moved = 0;
+    for (let i = 0; i < out.length; i++) {
+      worst = Math.max(worst, Math.abs(out[i] - positions[i]));
+      if (Math.fround(positions[i]) !== rest[i]) moved++;
+    }
+    assert.ok(moved > 0, "the frame moves the face");
+    assert.ok(worst <= 1e-4, `largest difference ${worst}`);
+  });
+}
+
+test("a cut or corrupted basis is refused with its offset", () => {
+  assert.throws(() => parseBasis(bytes.subarray(0, bytes.length - 1)), BasisError);
+  const bad = bytes.slice();
+  bad[4] = 2;
+  assert.throws(() => parseBasis(bad), /basis byte 4: expected version 1/);
+  assert.throws(() => parseBasis(Uint8Array.from([...bytes, 0])), /expected the end/);
+});
