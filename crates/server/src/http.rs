@@ -1,4 +1,4 @@
-//! The HTTP side: health, metrics, the room API, the placeholder page, and the two WebSocket
+//! The HTTP side: health, metrics, the room API, the viewer's pages (`web.rs`), and the two WebSocket
 //! upgrades (checked for Origin and room before the upgrade, so a refused browser costs nothing).
 
 use std::sync::Arc;
@@ -23,7 +23,9 @@ use crate::ws;
 /// The routes.
 pub fn router(state: Arc<AppState>) -> Router {
     Router::new()
-        .route("/", get(index))
+        .route("/", get(crate::web::index))
+        .route("/rooms/{room}", get(crate::web::room))
+        .route("/web/{*path}", get(crate::web::asset))
         .route("/healthz", get(|| async { "ok\n" }))
         .route("/metrics", get(metrics))
         .route("/api/rooms", get(list_rooms).post(create_room))
@@ -35,10 +37,6 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/ws/{room}/participant", get(participant_socket))
         .route("/ws/{room}/view", get(viewer_socket))
         .with_state(state)
-}
-
-async fn index() -> &'static str {
-    "facecast server\n\nThe browser viewer page comes with a later issue. Until then:\n  GET /api/rooms      the public rooms\n  GET /metrics        Prometheus metrics\n  /ws/{room}/view     watch a room (docs/protocol.md)\n  facecast view --url http://HOST:PORT --room demo\n"
 }
 
 async fn metrics(State(app): State<Arc<AppState>>) -> Response {

@@ -17,7 +17,8 @@
 //! - [`server`]: [`Server`]: bind, the accept loop with its total and per-IP connection caps, run
 //!   until a signal, and wait for the sockets at shutdown.
 //! - [`shutdown`]: the shutdown signal every task listens to, and the count of tasks still alive.
-//! - [`http`]: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/`, and the WebSocket upgrades.
+//! - [`http`]: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/api/models`, and the WebSocket upgrades.
+//! - [`web`]: the browser viewer (`clients/web/`) embedded: `/`, `/rooms/{room}`, `/web/...`.
 //! - [`ws`]: socket sessions: the shared session loop, and one file each for `participant` and `viewer`.
 //! - [`protocol`]: the control messages (JSON) and data frames (stream tag + packet); no I/O.
 //! - [`ingest`]: a publisher's input checked: packets decoded, `.fap` text parsed, FAP ranges, the
@@ -60,6 +61,7 @@ pub mod room;
 pub mod rooms;
 pub mod server;
 pub mod shutdown;
+pub mod web;
 pub mod ws;
 
 pub use config::{Config, ConfigError, Limits};

@@ -177,3 +177,27 @@ async fn a_full_room_refuses_with_1013_and_an_oversized_hello_with_1009() {
     }
     stop.send(()).unwrap();
 }
+
+/// The viewer's pages and files (`web.rs`): the room list, any room's page, the modules with
+/// their types and a policy that allows only this server; `404` for files it does not have.
+#[tokio::test]
+async fn the_viewer_pages_are_served() {
+    let (addr, stop, _task) = start(Limits::default()).await;
+    let get = |path: &str| format!("GET {path} HTTP/1.1\r\nhost: x\r\nconnection: close\r\n\r\n");
+    let index = http(&addr, &get("/")).await;
+    assert!(index.starts_with("HTTP/1.1 200 OK\r\n"), "{index}");
+    assert!(index.contains("content-type: text/html; charset=utf-8\r\n"), "{index}");
+    assert!(index.contains("content-security-policy: default-src 'none'; script-src 'self';"), "{index}");
+    assert!(body(&index).contains("/web/js/rooms.js"), "{index}");
+    let room = http(&addr, &get("/rooms/demo")).await;
+    assert!(room.starts_with("HTTP/1.1 200 OK\r\n") && body(&room).contains("/web/js/viewer.js"), "{room}");
+    let module = http(&addr, &get("/web/js/wire.js")).await;
+    assert!(module.contains("content-type: text/javascript; charset=utf-8\r\n"), "{module}");
+    assert!(module.contains("cache-control: no-cache\r\n") && module.contains("etag: \""), "{module}");
+    assert!(body(&module).contains("export class WireDecoder"));
+    for missing in ["/web/js/absent.js", "/web/../Cargo.toml", "/web/"] {
+        let answer = http(&addr, &get(missing)).await;
+        assert!(answer.starts_with("HTTP/1.1 404 Not Found\r\n"), "{missing}: {answer}");
+    }
+    stop.send(()).unwrap();
+}
