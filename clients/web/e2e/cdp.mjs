@@ -1,0 +1,102 @@
+// A minimal DevTools-protocol client over --remote-debugging-pipe (file descriptors 3 and 4,
+// NUL-separated JSON): enough to open a page, evaluate in it and take screenshots, with no npm
+// package. Used by drive-viewer.mjs.
+
+import { spawn } from "node:child_process";
+import { mkdtempSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
+
+export const CHROMIUM_FLAGS = [
+  "--headless",
+  "--no-sandbox",
+  "--use-angle=swiftshader",
+  "--enable-unsafe-swiftshader",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+  "--no-first-run",
+  "--disable-quic",
+  "--remote-debugging-pipe",
+];
+
+export async function launch(executable) {
+  const profile = mkdtempSync(join(tmpdir(), "facecast-chromium-"));
+  const child = spawn(executable, [...CHROMIUM_FLAGS, `--user-data-dir=${profile}`, "about:blank"], {
+    stdio: ["ignore", "ignore", "pipe", "pipe", "pipe"],
+  });
+  let stderr = "";
+  child.stdio[2].on("data", (d) => (stderr = (stderr + d).slice(-4000)));
+  const toBrowser = child.stdio[3];
+  const fromBrowser = child.stdio[4];
+  let nextId = 1;
+  const waiting = new Map();
+  const listeners = [];
+  let buffer = "";
+  fromBrowser.on("data", (chunk) => {
+    buffer += chunk.toString("utf8");
+    let end;
+    while ((end = buffer.indexOf("\0")) >= 0) {
+      const message = JSON.parse(buffer.slice(0, end));
+      buffer = buffer.slice(end + 1);
+      if (message.id && waiting.has(message.id)) {
+        const { resolve, reject, method } = waiting.get(message.id);
+        waiting.delete(message.id);
+        if (message.error) reject(new Error(`${method}: ${message.error.message}`));
+        else resolve(message.result);
+      } else {
+        listeners.forEach((l) => l(message));
+      }
+    }
+  });
+  const exited = new Promise((resolve) => child.on("exit", resolve));
+  exited.then(() => {
+    for (const { reject, method } of waiting.values()) reject(new Error(`${method}: chromium exited\n${stderr}`));
+  });
+  const send = (method, params = {}, sessionId) =>
+    new Promise((resolve, reject) => {
+      const id = nextId++;
+      waiting.set(id, { resolve, reject, method });
+      toBrowser.write(JSON.stringify({ id, method, params, ...(sessionId ? { sessionId } : {}) }) + "\0");
+    });
+  const close = async () => {
+    try {
+      await Promise.race([send("Browser.close"), new Promise((r) => setTimeout(r, 3000))]);
+    } catch {
+      // already gone
+    }
+    child.kill();
+    await exited;
+    rmSync(profile, { recursive: true, force: true });
+  };
+  return { send, close, onEvent: (l) => listeners.push(l), stderr: () => stderr };
+}
+
+/** A page (tab) of `browser` with the methods the driver needs. */
+export async function openPage(browser, width, height) {
+  const { targetId } = await browser.send("Target.createTarget", { url: "about:blank" });
+  const { sessionId } = await browser.send("Target.attachToTarget", { targetId, flatten: true });
+  const send = (method, params) => browser.send(method, params, sessionId);
+  const consoleLines = [];
+  browser.onEvent((m) => {
+    if (m.sessionId !== sessionId) return;
+    if (m.method === "Runtime.consoleAPICalled") consoleLines.push(`${m.params.type}: ${m.params.args.map((a) => a.value ?? a.description).join(" ")}`);
+    if (m.method === "Runtime.exceptionThrown") consoleLines.push(`exception: ${m.params.exceptionDetails.exception?.description ?? m.params.exceptionDetails.text}`);
+  });
+  await send("Runtime.enable");
+  await send("Page.enable");
+  await send("Emulation.setDeviceMetricsOverride", { width, height, deviceScaleFactor: 1, mobile: false });
+  return {
+    console: consoleLines,
+    navigate: (url) => send("Page.navigate", { url }),
+    /** Evaluates `expression` (awaiting a promise) and returns its value. */
+    async evaluate(expression) {
+      const r = await send("Runtime.evaluate", { expression, awaitPromise: true, returnByValue: true });
+      if (r.exceptionDetails) throw new Error(`in the page: ${r.exceptionDetails.exception?.description ?? r.exceptionDetails.text}`);
+      return r.result.value;
+    },
+    async screenshot() {
+      return Buffer.from((await send("Page.captureScreenshot", { format: "png" })).data, "base64");
+    },
+  };
+}

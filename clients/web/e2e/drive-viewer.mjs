@@ -1,0 +1,83 @@
+// Drives the viewer in headless Chromium for tests/browser.rs and prints one JSON object of what
+// it measured (the Rust test asserts on it): node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR.
+// Screenshots go to OUT_DIR.
+
+import { writeFileSync, mkdirSync } from "node:fs";
+import { join } from "node:path";
+import { launch, openPage } from "./cdp.mjs";
+
+const [chromium, url, room, out] = process.argv.slice(2);
+mkdirSync(out, { recursive: true });
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+async function waitFor(page, what, expression, timeoutMs = 60000) {
+  const end = Date.now() + timeoutMs;
+  for (;;) {
+    const value = await page.evaluate(expression).catch(() => null);
+    if (value) return value;
+    if (Date.now() > end) {
+      const errors = await page.evaluate("window.facecastTest ? facecastTest.errors() : 'no test hook'").catch((e) => e.message);
+      throw new Error(`timed out waiting for ${what}; page errors: ${JSON.stringify(errors)}; console: ${page.console.join(" | ")}`);
+    }
+    await sleep(100);
+  }
+}
+
+// In-page helpers: how many pixels differ from the background, and where two captures differ.
+const HELPERS = `
+window.__count = (p) => { let n = 0; for (let i = 0; i < p.data.length; i += 4) {
+  if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) n++; } return n; };
+window.__diff = (a, b) => { const h = a.height, w = a.width; let upper = 0, lower = 0, sum = 0;
+  for (let y = 0; y < h; y++) for (let x = 0; x < w; x++) { const i = 4 * (y * w + x);
+    const d = Math.abs(a.data[i] - b.data[i]) + Math.abs(a.data[i + 1] - b.data[i + 1]) + Math.abs(a.data[i + 2] - b.data[i + 2]);
+    if (d > 6) { sum += d; if (y >= h / 2) upper++; else lower++; } }
+  return { upper, lower, sum }; };  // readPixels rows run bottom up: y >= h/2 is the top half
+`;
+
+const result = {};
+const browser = await launch(chromium);
+try {
+  const page = await openPage(browser, 1280, 900);
+  await page.navigate(`${url}/rooms/${room}`);
+  await waitFor(page, "the test hook", "!!window.facecastTest && facecastTest.ready");
+  result.mode = await page.evaluate("facecastTest.mode()");
+  const stream = await waitFor(page, "a drawn face past frame 40", "(facecastTest.streams().find(s => s.drawn && s.frame >= 40) || {}).stream");
+  await page.evaluate(HELPERS);
+  await sleep(1500); // let the overlay's two-second figures fill
+  writeFileSync(join(out, "viewer.png"), await page.screenshot());
+  result.streams = await page.evaluate("facecastTest.streams()");
+  const first = `facecastTest.pixels(${stream})`;
+  result.nonBlank = await page.evaluate(`__count(window.__a = ${first})`);
+  await sleep(400);
+  result.changed = await page.evaluate(`__diff(__a, ${first})`);
+  // Hold one frame, then draw it with and without PERIs.
+  await page.evaluate("facecastTest.pause(true)");
+  await sleep(100);
+  result.frameNumber = await page.evaluate(`facecastTest.frameNumber(${stream})`);
+  result.vertices = await page.evaluate(`Array.from(facecastTest.vertices(${stream}))`);
+  await page.evaluate(`window.__on = ${first}`);
+  await page.evaluate("facecastTest.setPeris(false)");
+  result.frameNumberAfter = await page.evaluate(`facecastTest.frameNumber(${stream})`);
+  result.periDiff = await page.evaluate(`__diff(__on, ${first})`);
+  writeFileSync(join(out, "viewer-no-peris.png"), await page.screenshot());
+  await page.evaluate("facecastTest.setPeris(true); facecastTest.setSplit(true)");
+  await page.evaluate(first);
+  writeFileSync(join(out, "viewer-split.png"), await page.screenshot());
+  result.errors = await page.evaluate("facecastTest.errors()");
+  // The fallback: the server's frames.
+  await page.navigate(`${url}/rooms/${room}?mode=frame`);
+  await waitFor(page, "the frame-mode page", "!!window.facecastTest && facecastTest.ready && facecastTest.mode() === 'frame'");
+  await waitFor(page, "a server-drawn frame", "facecastTest.streams().some(s => s.frame !== null)", 90000);
+  await sleep(500);
+  await page.evaluate(HELPERS);
+  const id = await page.evaluate("facecastTest.streams()[0].stream");
+  result.frameModeNonBlank = await page.evaluate(`__count(facecastTest.pixels(${id}))`);
+  writeFileSync(join(out, "viewer-frame-mode.png"), await page.screenshot());
+  result.frameModeErrors = await page.evaluate("facecastTest.errors()");
+  result.console = page.console;
+} catch (e) {
+  result.failure = e.message;
+} finally {
+  await browser.close();
+}
+process.stdout.write(JSON.stringify(result) + "\n");

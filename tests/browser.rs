@@ -1,0 +1,154 @@
+//! The browser viewer end to end in headless Chromium: a server with the james face, a sample
+//! published by `facecast send`, the room page opened by `clients/web/e2e/drive-viewer.mjs`
+//! (DevTools protocol over a pipe; no npm package), and what it measured checked here: the canvas
+//! is drawn and moves, toggling PERIs changes the forehead of a raised-brow frame (and nothing
+//! below it), the page's deformed vertices equal the engine's for the same frame within 1e-4,
+//! and the frame-mode fallback shows the server's images. Screenshots go to
+//! `target/browser-artifacts/`. Without Chromium or node the test says SKIPPED and passes.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::time::Duration;
+
+use common::TestServer;
+use facecast_server::{Config, Faces, Server};
+use fap_codec::text::{ParseOptions, parse};
+use peri_engine::Face;
+
+const ROOM: &str = "browser";
+/// The canvas is 384 × 384; a drawn face covers far more than this.
+const MIN_FACE_PIXELS: u64 = 20_000;
+
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("FACECAST_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
+    path.is_file().then_some(path)
+}
+
+fn node_found() -> bool {
+    Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn artifacts() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("browser-artifacts")
+}
+
+/// Kills the child when dropped (a failed assertion must not leave `send --loop` running).
+struct Child(std::process::Child);
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn count(v: &serde_json::Value, key: &str) -> u64 {
+    v[key].as_u64().unwrap_or_else(|| panic!("{key} in {v}"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_viewer_draws_the_faces_the_engine_deforms() {
+    let Some(chromium) = chromium() else {
+        println!("SKIPPED: chromium not found at /usr/bin/chromium or $FACECAST_CHROMIUM (install chromium)");
+        return;
+    };
+    if !node_found() {
+        println!("SKIPPED: node not found (install nodejs to run the browser test)");
+        return;
+    }
+    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
+    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
+    let server =
+        TestServer::run(Server::bind_with_faces(config, Faces::single("default", face.clone())).await.unwrap());
+    let room = server.rooms.create(Some(ROOM), false).unwrap();
+    let token = room.token.expose().to_owned();
+
+    let out = artifacts();
+    let _ = std::fs::remove_dir_all(&out);
+    let driver = Command::new("node")
+        .arg(repo().join("clients/web/e2e/drive-viewer.mjs"))
+        .arg(&chromium)
+        .args([&server.url, ROOM])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node runs");
+    let fixture = repo().join("tests/fixtures/raised-brows.fap");
+    let _send = Child(
+        Command::new(env!("CARGO_BIN_EXE_facecast"))
+            .args(["send", "--url", &server.url, "--room", ROOM, "--token", &token, "--name", "brows", "--loop"])
+            .arg(&fixture)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let done = tokio::task::spawn_blocking(move || driver.wait_with_output());
+    let output =
+        tokio::time::timeout(Duration::from_secs(240), done).await.expect("the driver finishes").unwrap().unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let result: serde_json::Value = serde_json::from_str(stdout.trim())
+        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{stdout}\n{stderr}"));
+    assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
+    println!("screenshots in {}", out.display());
+    for key in ["nonBlank", "changed", "periDiff", "frameNumber", "frameModeNonBlank", "streams"] {
+        println!("{key}: {}", result[key]);
+    }
+
+    assert_eq!(result["mode"], "fap", "headless Chromium with SwiftShader has WebGL2");
+    assert_eq!(result["errors"], serde_json::json!([]), "the page reported errors");
+    let stream = &result["streams"][0];
+    assert_eq!(stream["name"], "brows");
+    // Not blank: the face covers the canvas's middle.
+    let drawn = count(&result, "nonBlank");
+    assert!(drawn > MIN_FACE_PIXELS, "only {drawn} pixels differ from the background");
+    // It moves: 400 ms later the jaw and the lip corners are elsewhere (the lower half), the brows held.
+    let changed = &result["changed"];
+    assert!(count(changed, "lower") > 200, "the face did not move between two draws: {changed}");
+    // PERIs: the same frame drawn with and without them differs on the forehead (the raised brows'
+    // wrinkles, in the top half of the canvas) and not below.
+    let frame = count(&result, "frameNumber");
+    assert_eq!(frame, count(&result, "frameNumberAfter"), "the page held its frame");
+    let peri = &result["periDiff"];
+    assert!(count(peri, "upper") > 500, "toggling PERIs did not change the forehead: {peri}");
+    assert!(count(peri, "lower") * 20 < count(peri, "upper"), "toggling PERIs changed the lower face: {peri}");
+    // Overlay figures: this sample costs well under 5 kbit/s; no drops on loopback.
+    let kbps = stream["stats"]["kbps"].as_f64().unwrap();
+    assert!(kbps > 0.1 && kbps < 5.0, "{kbps} kbit/s");
+
+    // The vertices the page deformed are the engine's for that frame (the sample loops, numbering on).
+    let file = parse(&std::fs::read(&fixture).unwrap(), &ParseOptions::default()).unwrap();
+    let shown = file.frames[frame as usize % file.frames.len()];
+    assert!(shown.get(31).unwrap() >= 150, "frame {frame} has the brows raised past the forehead PERIs' Fmax");
+    let mut engine = Vec::new();
+    face.basis().unwrap().deform(&face.model.mesh.positions, &shown, &mut engine);
+    let page: Vec<f64> = result["vertices"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(page.len(), engine.len() * 3, "one position per mesh position");
+    let worst = engine
+        .iter()
+        .flat_map(|p| [p.x, p.y, p.z])
+        .zip(&page)
+        .map(|(e, &p)| (f64::from(e) - p).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-4, "the page's vertices differ from the engine's by up to {worst}");
+    let moved = engine.iter().zip(&face.model.mesh.positions).filter(|(a, b)| a != b).count();
+    assert!(moved > 100, "the frame moves the face ({moved} positions)");
+
+    // Without WebGL2 (here: ?mode=frame) the server's frames are shown.
+    assert_eq!(result["frameModeErrors"], serde_json::json!([]));
+    let shown = count(&result, "frameModeNonBlank");
+    assert!(shown > MIN_FACE_PIXELS, "frame mode: only {shown} pixels differ from the background");
+    for png in ["viewer.png", "viewer-no-peris.png", "viewer-split.png", "viewer-frame-mode.png"] {
+        assert!(out.join(png).is_file(), "{png} saved");
+    }
+    server.stop().await;
+}
