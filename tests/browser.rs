@@ -21,6 +21,8 @@ use peri_engine::Face;
 const ROOM: &str = "browser";
 /// The canvas is 384 × 384; a drawn face covers far more than this.
 const MIN_FACE_PIXELS: u64 = 20_000;
+/// The PERI check holds a frame of the 300-frame sample whose brows are up (from frame 25 on).
+const HOLD: &str = "300:40:280";
 
 fn chromium() -> Option<PathBuf> {
     let path = std::env::var_os("FACECAST_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
@@ -77,6 +79,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         .arg(&chromium)
         .args([&server.url, ROOM])
         .arg(&out)
+        .arg(HOLD)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -1,12 +1,15 @@
 // Drives the viewer in headless Chromium for tests/browser.rs and prints one JSON object of what
-// it measured (the Rust test asserts on it): node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR.
-// Screenshots go to OUT_DIR.
+// it measured (the Rust test asserts on it):
+//   node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR [PERIOD:FROM:TO]
+// Screenshots go to OUT_DIR. With PERIOD:FROM:TO the PERI check holds a frame whose number modulo
+// PERIOD lies in FROM..=TO (a looping sample's frames where its expression is on).
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
 import { launch, openPage } from "./cdp.mjs";
 
-const [chromium, url, room, out] = process.argv.slice(2);
+const [chromium, url, room, out, hold = "1:0:0"] = process.argv.slice(2);
+const [period, from, to] = hold.split(":").map(Number);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
@@ -51,6 +54,7 @@ try {
   await sleep(400);
   result.changed = await page.evaluate(`__diff(__a, ${first})`);
   // Hold one frame, then draw it with and without PERIs.
+  await waitFor(page, `a frame in ${hold}`, `(n => n !== null && n % ${period} >= ${from} && n % ${period} <= ${to})(facecastTest.frameNumber(${stream}))`);
   await page.evaluate("facecastTest.pause(true)");
   await sleep(100);
   result.frameNumber = await page.evaluate(`facecastTest.frameNumber(${stream})`);
