@@ -103,7 +103,16 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{stdout}\n{stderr}"));
     assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
     println!("screenshots in {}", out.display());
-    for key in ["nonBlank", "changed", "periDiff", "frameNumber", "frameModeNonBlank", "streams"] {
+    for key in [
+        "nonBlank",
+        "changed",
+        "periDiff",
+        "frameNumber",
+        "frameModeNonBlank",
+        "streams",
+        "badPacketError",
+        "noRoomError",
+    ] {
         println!("{key}: {}", result[key]);
     }
 
@@ -145,6 +154,12 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     assert!(worst <= 1e-4, "the page's vertices differ from the engine's by up to {worst}");
     let moved = engine.iter().zip(&face.model.mesh.positions).filter(|(a, b)| a != b).count();
     assert!(moved > 100, "the frame moves the face ({moved} positions)");
+
+    // Bad input is shown, not swallowed: a malformed packet on its face, a missing room on the page.
+    let bad = result["badPacketError"].as_str().unwrap_or_default();
+    assert!(bad.contains("stream 1") && bad.contains("expected syntax version 0"), "malformed packet: {bad:?}");
+    let missing = result["noRoomError"].as_str().unwrap_or_default();
+    assert!(missing.contains("room nowhere is not among the server's public rooms"), "missing room: {missing:?}");
 
     // Without WebGL2 (here: ?mode=frame) the server's frames are shown.
     assert_eq!(result["frameModeErrors"], serde_json::json!([]));

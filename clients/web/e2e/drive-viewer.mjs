@@ -68,6 +68,13 @@ try {
   await page.evaluate(first);
   writeFileSync(join(out, "viewer-split.png"), await page.screenshot());
   result.errors = await page.evaluate("facecastTest.errors()");
+  // A malformed packet (a key packet of syntax version 3) is shown on its face, not swallowed.
+  await page.evaluate(`facecastTest.inject(${stream}, [255, 255, 255, 255, 255, 255, 255, 255])`);
+  result.badPacketError = await page.evaluate(`facecastTest.faceError(${stream})`);
+  writeFileSync(join(out, "viewer-bad-packet.png"), await page.screenshot());
+  // A room that does not exist says so.
+  await page.navigate(`${url}/rooms/nowhere`);
+  result.noRoomError = await waitFor(page, "the missing room's message", "window.facecastTest && facecastTest.errors().join(' | ')", 20000);
   // The fallback: the server's frames.
   await page.navigate(`${url}/rooms/${room}?mode=frame`);
   await waitFor(page, "the frame-mode page", "!!window.facecastTest && facecastTest.ready && facecastTest.mode() === 'frame'");

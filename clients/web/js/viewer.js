@@ -34,6 +34,7 @@ const state = {
   socket: null,
   attempts: 0,
   ready: false,
+  everReady: false,
   errors: [],
 };
 
@@ -213,7 +214,7 @@ function control(text) {
   switch (message.type) {
     case "room":
       state.attempts = 0;
-      state.ready = true;
+      state.ready = state.everReady = true;
       clearFaces();
       message.streams.forEach(addFace);
       setStatus(`room ${message.room}: ${message.streams.length} face(s), ${message.viewers} viewer(s), ${state.mode} mode`);
@@ -269,8 +270,26 @@ function connect() {
     const why = e.reason ? `: ${e.reason}` : e.code === 1006 ? " (the connection failed)" : ` (code ${e.code})`;
     setStatus(`disconnected${why}; reconnecting in ${(delay / 1000).toFixed(1)} s (attempt ${state.attempts})`);
     if (e.reason) showError(`the server closed the connection: ${e.reason}`);
+    else if (!state.everReady && state.attempts === 1) explainRefusal();
     setTimeout(connect, delay);
   };
+}
+
+/**
+ * A browser does not show why an upgrade was refused (404 no_room, 403 bad_origin): the first
+ * failed connection asks the room list whether the room is there, and says what it found.
+ */
+async function explainRefusal() {
+  try {
+    const response = await fetch("/api/rooms");
+    if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
+    const listed = (await response.json()).some((r) => r.room === room);
+    if (listed) showError(`room ${room} exists but refused this page's connection (see the server's allowed_origins)`);
+    else if (token) showError(`room ${room} refused the connection: it does not exist, or the token is not its view token`);
+    else showError(`room ${room} is not among the server's public rooms: it does not exist, or it is private (add ?token=VIEW_TOKEN)`);
+  } catch (e) {
+    showError(`cannot reach the server: GET /api/rooms: ${e.message}`);
+  }
 }
 
 function switchMode(mode) {
@@ -317,7 +336,8 @@ requestAnimationFrame(animate);
  * For tests only (tests/browser.rs drives it through the DevTools protocol); not an API.
  * `streams()` the faces shown; `vertices(id)` the deformed positions (3 per position) of the
  * frame `frameNumber(id)` shows; `setPeris`, `setSplit`; `pause(true)` holds each face at its
- * current frame; `pixels(id)` draws the face now and reads its canvas (RGBA, bottom row first).
+ * current frame; `pixels(id)` draws the face now and reads its canvas (RGBA, bottom row first);
+ * `inject(id, bytes)` feeds a packet to a face's decoder, `faceError(id)` the error it shows.
  */
 window.facecastTest = {
   get ready() {
@@ -339,6 +359,13 @@ window.facecastTest = {
   setPeris,
   setSplit,
   pause: (on) => (state.paused = on),
+  /** Hands `bytes` (an array of numbers) to stream `id`'s decoder as if the server had sent them. */
+  inject: (id, bytes) => state.faces.get(id)?.packet(bytes.length, Uint8Array.from(bytes)),
+  /** The error shown on face `id`, or null. */
+  faceError: (id) => {
+    const face = state.faces.get(id);
+    return face && !face.error.hidden ? face.error.textContent : null;
+  },
   pixels: (id) => {
     const face = state.faces.get(id);
     if (face && state.mode === "frame") {
