@@ -3,11 +3,13 @@
 //! (DevTools protocol over a pipe; no npm package), and what it measured checked here: the canvas
 //! is drawn and moves, toggling PERIs changes the forehead of a raised-brow frame (and nothing
 //! below it), the page's deformed vertices equal the engine's for the same frame within 1e-4,
-//! and the frame-mode fallback shows the server's images. Screenshots go to
+//! the frame-mode fallback shows the server's images, the face leaves when its publisher does,
+//! and bad input (a malformed packet, a missing room) shows its error. Screenshots go to
 //! `target/browser-artifacts/`. Without Chromium or node the test says SKIPPED and passes.
 
 mod common;
 
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Arc;
@@ -74,18 +76,19 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
 
     let out = artifacts();
     let _ = std::fs::remove_dir_all(&out);
-    let driver = Command::new("node")
+    let mut driver = Command::new("node")
         .arg(repo().join("clients/web/e2e/drive-viewer.mjs"))
         .arg(&chromium)
         .args([&server.url, ROOM])
         .arg(&out)
         .arg(HOLD)
+        .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("node runs");
     let fixture = repo().join("tests/fixtures/raised-brows.fap");
-    let _send = Child(
+    let send = Child(
         Command::new(env!("CARGO_BIN_EXE_facecast"))
             .args(["send", "--url", &server.url, "--room", ROOM, "--token", &token, "--name", "brows", "--loop"])
             .arg(&fixture)
@@ -94,13 +97,30 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
             .spawn()
             .unwrap(),
     );
-    let done = tokio::task::spawn_blocking(move || driver.wait_with_output());
-    let output =
-        tokio::time::timeout(Duration::from_secs(240), done).await.expect("the driver finishes").unwrap().unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
+    // The driver's stdout: a line LEAVE (stop the publisher, then answer on its stdin), then the
+    // result. Read on a thread; the test waits with a bound.
+    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
+    let stdout = driver.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let next_line = |what: &str| {
+        lines.recv_timeout(Duration::from_secs(240)).unwrap_or_else(|_| panic!("the driver did not print {what}"))
+    };
+    let mut line = tokio::task::block_in_place(|| next_line("LEAVE or its result"));
+    if line == "LEAVE" {
+        drop(send);
+        driver.stdin.take().unwrap().write_all(b"go\n").unwrap();
+        line = tokio::task::block_in_place(|| next_line("its result"));
+    }
+    let output = tokio::task::block_in_place(|| driver.wait_with_output()).unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
-    let result: serde_json::Value = serde_json::from_str(stdout.trim())
-        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{stdout}\n{stderr}"));
+    let result: serde_json::Value = serde_json::from_str(line.trim())
+        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{line}\n{stderr}"));
     assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
     println!("screenshots in {}", out.display());
     for key in [
@@ -112,6 +132,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         "streams",
         "badPacketError",
         "noRoomError",
+        "leftAfterMs",
     ] {
         println!("{key}: {}", result[key]);
     }
@@ -165,6 +186,8 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     assert_eq!(result["frameModeErrors"], serde_json::json!([]));
     let shown = count(&result, "frameModeNonBlank");
     assert!(shown > MIN_FACE_PIXELS, "frame mode: only {shown} pixels differ from the background");
+    // The publisher's socket closed: its face left the page.
+    assert!(result["leftAfterMs"].as_u64().is_some(), "the face left after its publisher stopped");
     for png in ["viewer.png", "viewer-no-peris.png", "viewer-split.png", "viewer-frame-mode.png"] {
         assert!(out.join(png).is_file(), "{png} saved");
     }

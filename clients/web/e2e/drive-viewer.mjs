@@ -1,5 +1,6 @@
 // Drives the viewer in headless Chromium for tests/browser.rs and prints one JSON object of what
-// it measured (the Rust test asserts on it):
+// it measured (the Rust test asserts on it), after a line LEAVE at which it waits for a line on
+// stdin (the test stops the publisher then):
 //   node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR [PERIOD:FROM:TO]
 // Screenshots go to OUT_DIR. With PERIOD:FROM:TO the PERI check holds a frame whose number modulo
 // PERIOD lies in FROM..=TO (a looping sample's frames where its expression is on).
@@ -72,9 +73,6 @@ try {
   await page.evaluate(`facecastTest.inject(${stream}, [255, 255, 255, 255, 255, 255, 255, 255])`);
   result.badPacketError = await page.evaluate(`facecastTest.faceError(${stream})`);
   writeFileSync(join(out, "viewer-bad-packet.png"), await page.screenshot());
-  // A room that does not exist says so.
-  await page.navigate(`${url}/rooms/nowhere`);
-  result.noRoomError = await waitFor(page, "the missing room's message", "window.facecastTest && facecastTest.errors().join(' | ')", 20000);
   // The fallback: the server's frames.
   await page.navigate(`${url}/rooms/${room}?mode=frame`);
   await waitFor(page, "the frame-mode page", "!!window.facecastTest && facecastTest.ready && facecastTest.mode() === 'frame'");
@@ -85,6 +83,16 @@ try {
   result.frameModeNonBlank = await page.evaluate(`__count(facecastTest.pixels(${id}))`);
   writeFileSync(join(out, "viewer-frame-mode.png"), await page.screenshot());
   result.frameModeErrors = await page.evaluate("facecastTest.errors()");
+  // The publisher leaves: the driver says LEAVE, the test stops it and answers; the face goes.
+  process.stdout.write("LEAVE\n");
+  await new Promise((resolve) => process.stdin.once("data", resolve));
+  const left = Date.now();
+  await waitFor(page, "the face to leave", "facecastTest.streams().length === 0", 20000);
+  result.leftAfterMs = Date.now() - left;
+  // A room that does not exist says so.
+  await page.navigate(`${url}/rooms/nowhere`);
+  result.noRoomError = await waitFor(page, "the missing room's message", "window.facecastTest && facecastTest.errors().join(' | ')", 20000);
+
   result.console = page.console;
 } catch (e) {
   result.failure = e.message;

@@ -139,7 +139,7 @@ mod tests {
         for dir in ["", "css", "js"] {
             for entry in std::fs::read_dir(root.join(dir)).unwrap() {
                 let path = entry.unwrap().path();
-                if path.is_file() && !path.file_name().unwrap().to_str().unwrap().starts_with("package") {
+                if path.is_file() {
                     found.push(path.strip_prefix(&root).unwrap().to_str().unwrap().replace('\\', "/"));
                 }
             }
