@@ -133,6 +133,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         "badPacketError",
         "noRoomError",
         "leftAfterMs",
+        "reconnectedAfterMs",
     ] {
         println!("{key}: {}", result[key]);
     }
@@ -181,6 +182,10 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     assert!(bad.contains("stream 1") && bad.contains("expected syntax version 0"), "malformed packet: {bad:?}");
     let missing = result["noRoomError"].as_str().unwrap_or_default();
     assert!(missing.contains("room nowhere is not among the server's public rooms"), "missing room: {missing:?}");
+
+    // A dropped connection comes back (the first back-off is 0.5 s ± 25 %) with the face.
+    let back = count(&result, "reconnectedAfterMs");
+    assert!(back >= 300, "reconnected after {back} ms: sooner than the back-off");
 
     // Without WebGL2 (here: ?mode=frame) the server's frames are shown.
     assert_eq!(result["frameModeErrors"], serde_json::json!([]));

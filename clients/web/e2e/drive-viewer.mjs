@@ -73,6 +73,12 @@ try {
   await page.evaluate(`facecastTest.inject(${stream}, [255, 255, 255, 255, 255, 255, 255, 255])`);
   result.badPacketError = await page.evaluate(`facecastTest.faceError(${stream})`);
   writeFileSync(join(out, "viewer-bad-packet.png"), await page.screenshot());
+  // The connection drops: the page reconnects (back-off from 0.5 s) and draws the face again.
+  await page.evaluate("facecastTest.pause(false); facecastTest.dropConnection()");
+  const dropped = Date.now();
+  await waitFor(page, "the socket to close", "!facecastTest.ready", 5000);
+  await waitFor(page, "the face after reconnecting", "facecastTest.ready && facecastTest.streams().some(s => s.drawn)", 20000);
+  result.reconnectedAfterMs = Date.now() - dropped;
   // The fallback: the server's frames.
   await page.navigate(`${url}/rooms/${room}?mode=frame`);
   await waitFor(page, "the frame-mode page", "!!window.facecastTest && facecastTest.ready && facecastTest.mode() === 'frame'");

@@ -8,6 +8,7 @@ import { deform } from "./deform.js";
 import { loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit, RenderUnavailable } from "./render.js";
 import { StreamStats } from "./stats.js";
+import { reconnectDelay } from "./reconnect.js";
 
 const params = new URLSearchParams(location.search);
 const room = decodeURIComponent(location.pathname.replace(/^\/rooms\//, "").replace(/\/$/, ""));
@@ -265,7 +266,7 @@ function connect() {
     if (state.socket !== socket) return;
     state.ready = false;
     clearFaces();
-    const delay = Math.min(30000, 500 * 2 ** state.attempts) * (0.75 + Math.random() * 0.5);
+    const delay = reconnectDelay(state.attempts);
     state.attempts += 1;
     const why = e.reason ? `: ${e.reason}` : e.code === 1006 ? " (the connection failed)" : ` (code ${e.code})`;
     setStatus(`disconnected${why}; reconnecting in ${(delay / 1000).toFixed(1)} s (attempt ${state.attempts})`);
@@ -337,7 +338,8 @@ requestAnimationFrame(animate);
  * `streams()` the faces shown; `vertices(id)` the deformed positions (3 per position) of the
  * frame `frameNumber(id)` shows; `setPeris`, `setSplit`; `pause(true)` holds each face at its
  * current frame; `pixels(id)` draws the face now and reads its canvas (RGBA, bottom row first);
- * `inject(id, bytes)` feeds a packet to a face's decoder, `faceError(id)` the error it shows.
+ * `inject(id, bytes)` feeds a packet to a face's decoder, `faceError(id)` the error it shows;
+ * `dropConnection()` closes the socket (the page reconnects).
  */
 window.facecastTest = {
   get ready() {
@@ -359,6 +361,8 @@ window.facecastTest = {
   setPeris,
   setSplit,
   pause: (on) => (state.paused = on),
+  /** Closes the socket as a network failure would; the page reconnects. */
+  dropConnection: () => state.socket?.close(),
   /** Hands `bytes` (an array of numbers) to stream `id`'s decoder as if the server had sent them. */
   inject: (id, bytes) => state.faces.get(id)?.packet(bytes.length, Uint8Array.from(bytes)),
   /** The error shown on face `id`, or null. */

@@ -43,6 +43,7 @@ pub static FILES: &[WebFile] = web_files![
     ("js/deform.js", JS),
     ("js/model.js", JS),
     ("js/png16.js", JS),
+    ("js/reconnect.js", JS),
     ("js/render.js", JS),
     ("js/rooms.js", JS),
     ("js/stats.js", JS),
