@@ -163,6 +163,8 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     let file = parse(&std::fs::read(&fixture).unwrap(), &ParseOptions::default()).unwrap();
     let shown = file.frames[frame as usize % file.frames.len()];
     assert!(shown.get(31).unwrap() >= 150, "frame {frame} has the brows raised past the forehead PERIs' Fmax");
+    // The engine's player deforms the part of the frame the face animates.
+    let shown = peri_engine::Player::new(face.clone()).unwrap().animated_part(&shown);
     let mut engine = Vec::new();
     face.basis().unwrap().deform(&face.model.mesh.positions, &shown, &mut engine);
     let page: Vec<f64> = result["vertices"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();

@@ -407,6 +407,8 @@ async fn the_model_assets_are_served_in_binary() {
     assert_eq!(list[0]["model"], "default");
     assert_eq!(list[0]["positions"], face.model.mesh.positions.len());
     assert_eq!(list[0]["peris"].as_array().unwrap().len(), face.peris.len());
+    let animates: Vec<u8> = face.animates.iter().filter(|&n| n >= 3).collect();
+    assert_eq!(list[0]["animates"], serde_json::json!(animates), "the FAPs the face animates");
     assert_eq!(list[0]["assets"]["basis"], "/api/models/default/basis");
     let (status, basis) = get_bytes(&server.url, "/api/models/default/basis").await;
     assert_eq!(status, 200);

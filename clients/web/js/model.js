@@ -133,7 +133,25 @@ export async function fetchModel(name, base = "") {
       return { ...p, front: await ratio(p.front), side: p.side ? await ratio(p.side) : null };
     }),
   );
-  return { name, summary, mesh, basis, texture, peris, framing: framing(mesh.rest, basis) };
+  const animated = new Uint8Array(69);
+  (summary.animates ?? Array.from({ length: 66 }, (_, k) => k + 3)).forEach((n) => (animated[n] = 1));
+  return { name, summary, mesh, basis, texture, peris, animated, framing: framing(mesh.rest, basis) };
+}
+
+/**
+ * The frame restricted to the FAPs the face animates (`animated[n]` = 1), as the engine's
+ * Player::animated_part: the other low-level FAPs leave the mask and read 0; FAP1 and FAP2 stay.
+ */
+export function animatedPart(frame, animated) {
+  const mask = frame.mask.slice();
+  const values = frame.values.slice();
+  for (let n = 3; n <= 68; n++) {
+    if (mask[n] && !animated[n]) {
+      mask[n] = 0;
+      values[n] = 0;
+    }
+  }
+  return { ...frame, mask, values };
 }
 
 const cache = new Map();

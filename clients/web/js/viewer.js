@@ -5,7 +5,7 @@
 
 import { WireDecoder, parseDataFrame } from "./wire.js";
 import { deform } from "./deform.js";
-import { loadModel, periExponents } from "./model.js";
+import { animatedPart, loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit, RenderUnavailable } from "./render.js";
 import { StreamStats } from "./stats.js";
 import { reconnectDelay } from "./reconnect.js";
@@ -148,12 +148,14 @@ class Face {
     if (!this.renderer || !this.dirty) return;
     this.dirty = false;
     if (this.frame && this.frame !== this.shown && !state.paused) {
-      deform(this.model.basis, this.model.mesh.rest, this.frame, this.positions);
+      // What the face animates of the frame, deformed and composed as the engine does.
+      this.animated = animatedPart(this.frame, this.model.animated);
+      deform(this.model.basis, this.model.mesh.rest, this.animated, this.positions);
       this.shown = this.frame;
     }
     if (!this.shown) deform(this.model.basis, this.model.mesh.rest, emptyFrameLike(), this.positions);
     this.renderer.setPositions(this.positions);
-    const exponents = this.shown ? periExponents(this.model.peris, this.shown) : this.model.peris.map(() => [0, 0]);
+    const exponents = this.shown ? periExponents(this.model.peris, this.animated) : this.model.peris.map(() => [0, 0]);
     this.renderer.draw(exponents, { peris: state.peris, split: state.split });
   }
 

@@ -54,3 +54,14 @@ test("a cut or corrupted basis is refused with its offset", () => {
   assert.throws(() => parseBasis(bad), /basis byte 4: expected version 1/);
   assert.throws(() => parseBasis(Uint8Array.from([...bytes, 0])), /expected the end/);
 });
+
+test("the animated part of a frame keeps only the FAPs the face animates (Player::animated_part)", async () => {
+  const { animatedPart } = await import("../js/model.js");
+  const frame = frameOf({ mask: [1, 3, 23, 31], values: [120, 5000, 80], viseme: [10, 0, 63, 0] });
+  const animated = new Uint8Array(69);
+  animated[3] = animated[31] = 1;
+  const part = animatedPart(frame, animated);
+  assert.deepEqual([part.mask[1], part.mask[3], part.mask[23], part.mask[31]], [1, 1, 0, 1]);
+  assert.deepEqual([part.values[3], part.values[23], part.values[31]], [120, 0, 80]);
+  assert.equal(frame.mask[23], 1, "the frame itself is left alone");
+});

@@ -100,6 +100,9 @@ pub struct ModelSummary {
     pub triangles: usize,
     /// The texture's width and height.
     pub texture: [u32; 2],
+    /// The low-level FAPs (3..=68) the face animates: a viewer drops the others from a frame
+    /// before deforming and composing, as the engine's player does.
+    pub animates: Vec<u8>,
     /// The PERIs, in library order.
     pub peris: Vec<PeriSummary>,
     /// Where each asset is.
@@ -175,6 +178,7 @@ impl ModelAssets {
             vertices: mesh.vertices.len(),
             triangles: mesh.triangles.len(),
             texture: [face.texture.width(), face.texture.height()],
+            animates: face.animates.iter().filter(|&n| n >= 3).collect(),
             peris: face
                 .peris
                 .iter()
