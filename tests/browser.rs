@@ -81,7 +81,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         .arg(&chromium)
         .args([&server.url, ROOM])
         .arg(&out)
-        .arg(HOLD)
+        .args([HOLD, "leave"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -67,7 +67,12 @@ export async function launch(executable) {
     }
     child.kill();
     await exited;
-    rmSync(profile, { recursive: true, force: true });
+    // Chromium's helper processes may still be writing to the profile for a moment.
+    try {
+      rmSync(profile, { recursive: true, force: true, maxRetries: 10, retryDelay: 100 });
+    } catch (e) {
+      process.stderr.write(`left the profile ${profile}: ${e.message}\n`);
+    }
   };
   return { send, close, onEvent: (l) => listeners.push(l), stderr: () => stderr };
 }

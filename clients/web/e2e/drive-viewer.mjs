@@ -1,7 +1,8 @@
 // Drives the viewer in headless Chromium for tests/browser.rs and prints one JSON object of what
-// it measured (the Rust test asserts on it), after a line LEAVE at which it waits for a line on
-// stdin (the test stops the publisher then):
-//   node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR [PERIOD:FROM:TO]
+// it measured (the Rust test asserts on it):
+//   node drive-viewer.mjs CHROMIUM URL ROOM OUT_DIR [PERIOD:FROM:TO] [leave]
+// With `leave` it prints a line LEAVE near the end and waits for a line on stdin (the test stops
+// the publisher then), then checks that the face goes.
 // Screenshots go to OUT_DIR. With PERIOD:FROM:TO the PERI check holds a frame whose number modulo
 // PERIOD lies in FROM..=TO (a looping sample's frames where its expression is on).
 
@@ -9,7 +10,7 @@ import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
 import { launch, openPage } from "./cdp.mjs";
 
-const [chromium, url, room, out, hold = "1:0:0"] = process.argv.slice(2);
+const [chromium, url, room, out, hold = "1:0:0", leave] = process.argv.slice(2);
 const [period, from, to] = hold.split(":").map(Number);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -90,11 +91,13 @@ try {
   writeFileSync(join(out, "viewer-frame-mode.png"), await page.screenshot());
   result.frameModeErrors = await page.evaluate("facecastTest.errors()");
   // The publisher leaves: the driver says LEAVE, the test stops it and answers; the face goes.
-  process.stdout.write("LEAVE\n");
-  await new Promise((resolve) => process.stdin.once("data", resolve));
-  const left = Date.now();
-  await waitFor(page, "the face to leave", "facecastTest.streams().length === 0", 20000);
-  result.leftAfterMs = Date.now() - left;
+  if (leave === "leave") {
+    process.stdout.write("LEAVE\n");
+    await new Promise((resolve) => process.stdin.once("data", resolve));
+    const left = Date.now();
+    await waitFor(page, "the face to leave", "facecastTest.streams().length === 0", 20000);
+    result.leftAfterMs = Date.now() - left;
+  }
   // A room that does not exist says so.
   await page.navigate(`${url}/rooms/nowhere`);
   result.noRoomError = await waitFor(page, "the missing room's message", "window.facecastTest && facecastTest.errors().join(' | ')", 20000);
