@@ -120,9 +120,14 @@ class Face {
       this.stats.frame(frame);
       this.frame = frame;
       this.dirty = true;
-      this.error.hidden = true;
+      if (this.packetError) {
+        // The stream is back at a key packet; an error of the model stays shown.
+        this.error.hidden = true;
+        this.packetError = false;
+      }
     } catch (e) {
       this.stats.lost();
+      this.packetError = true;
       showError(`face ${this.name}: stream ${this.stream}: ${e.message} (waiting for the next key packet)`, this);
     }
   }
