@@ -134,6 +134,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         "noRoomError",
         "leftAfterMs",
         "reconnectedAfterMs",
+        "orbitDiff",
     ] {
         println!("{key}: {}", result[key]);
     }
@@ -155,6 +156,9 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     let peri = &result["periDiff"];
     assert!(count(peri, "upper") > 500, "toggling PERIs did not change the forehead: {peri}");
     assert!(count(peri, "lower") * 20 < count(peri, "upper"), "toggling PERIs changed the lower face: {peri}");
+    // The orbit camera: dragging across the held face turns it.
+    let orbit = &result["orbitDiff"];
+    assert!(count(orbit, "upper") + count(orbit, "lower") > 2000, "a drag did not turn the face: {orbit}");
     // Overlay figures: this sample costs well under 5 kbit/s; no drops on loopback.
     let kbps = stream["stats"]["kbps"].as_f64().unwrap();
     assert!(kbps > 0.1 && kbps < 5.0, "{kbps} kbit/s");

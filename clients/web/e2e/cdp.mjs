@@ -100,6 +100,8 @@ export async function openPage(browser, width, height) {
       if (r.exceptionDetails) throw new Error(`in the page: ${r.exceptionDetails.exception?.description ?? r.exceptionDetails.text}`);
       return r.result.value;
     },
+    /** A mouse event at page coordinates (`type`: mousePressed, mouseMoved, mouseReleased). */
+    mouse: (type, x, y) => send("Input.dispatchMouseEvent", { type, x, y, button: "left", buttons: type === "mouseReleased" ? 0 : 1, clickCount: 1 }),
     async screenshot() {
       return Buffer.from((await send("Page.captureScreenshot", { format: "png" })).data, "base64");
     },

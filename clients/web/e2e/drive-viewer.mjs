@@ -66,6 +66,18 @@ try {
   result.frameNumberAfter = await page.evaluate(`facecastTest.frameNumber(${stream})`);
   result.periDiff = await page.evaluate(`__diff(__on, ${first})`);
   writeFileSync(join(out, "viewer-no-peris.png"), await page.screenshot());
+  // The orbit camera: a drag across the held face turns it (and dragging back restores it).
+  const box = await page.evaluate(`(() => { const r = document.querySelector("figure.face canvas").getBoundingClientRect();
+    return [r.left + r.width / 2, r.top + r.height / 2]; })()`);
+  await page.evaluate(`window.__still = ${first}`);
+  const drag = async (dx) => {
+    await page.mouse("mousePressed", box[0], box[1]);
+    for (let k = 1; k <= 4; k++) await page.mouse("mouseMoved", box[0] + (dx * k) / 4, box[1]);
+    await page.mouse("mouseReleased", box[0] + dx, box[1]);
+  };
+  await drag(80);
+  result.orbitDiff = await page.evaluate(`__diff(__still, ${first})`);
+  await drag(-80);
   await page.evaluate("facecastTest.setPeris(true); facecastTest.setSplit(true)");
   await page.evaluate(first);
   writeFileSync(join(out, "viewer-split.png"), await page.screenshot());
