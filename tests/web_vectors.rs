@@ -1,5 +1,6 @@
 //! The test vectors the browser viewer's decoders are checked on (`clients/web/test/`): stream
-//! files the Rust codec writes, with the frames they decode to, and a deformation basis with the
+//! files the Rust codec writes, with the frames they decode to and the `.fap` text fap-codec
+//! writes for those frames (the studio's writer must match it), and a deformation basis with the
 //! positions the engine deforms it to. The vectors are committed; this test fails if the codec or
 //! the engine now writes anything else (`FACECAST_BLESS=1 cargo test --test web_vectors` rewrites
 //! them), so the JavaScript tests always run against what Rust does today.
@@ -8,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use facecast_server::demo::{CLIP_FRAMES, Clip, DEMO_PARTICIPANTS};
-use fap_codec::text::{ParseOptions, parse};
+use fap_codec::text::{FapHeader, ParseOptions, WriteOptions, parse};
 use fap_codec::wire::{MAGIC, WireEncoder, WireOptions, is_key_packet, put_varint};
 use fap_codec::{Expression, FapFrame, FrameRate, Viseme};
 
@@ -221,6 +222,14 @@ fn ratio_png_vector() -> String {
     format!("[\n{}\n]\n", entries.join(",\n"))
 }
 
+/// The `.fap` text fap-codec writes for the frames a stream file decodes to (what the studio's
+/// `fap-text.js` must write for the same frames).
+fn fap_text(fcs: &[u8]) -> String {
+    let file = fap_codec::wire::decode_file(fcs).unwrap();
+    let header = FapHeader::new(&file.name, file.fps, file.frames.len() as u64);
+    fap_codec::text::write(&header, &file.frames, &WriteOptions::default()).unwrap()
+}
+
 /// Compares `bytes` with the committed file (or writes it when blessing); the names that differ.
 fn check(name: &str, bytes: &[u8], bless: bool) -> Option<String> {
     let path = vectors_dir().join(name);
@@ -244,6 +253,7 @@ fn the_committed_vectors_are_what_rust_writes_now() {
     for (name, fcs, json) in stream_vectors() {
         wrong.extend(check(&format!("{name}.fcs"), &fcs, bless));
         wrong.extend(check(&format!("{name}.json"), json.as_bytes(), bless));
+        wrong.extend(check(&format!("{name}.fap"), fap_text(&fcs).as_bytes(), bless));
         names.push(name);
     }
     let (basis, json) = deform_vector();

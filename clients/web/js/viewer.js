@@ -1,19 +1,16 @@
 // The room page (/rooms/{room}): one WebSocket to /ws/{room}/view, one face per stream in a grid.
-// In fap mode (the default) each stream's packets are decoded here (wire.js), the face deformed
-// here (deform.js) and drawn with its PERIs (render.js); without WebGL2, or with ?mode=frame,
-// the server draws the frames and the page shows its images. docs/web-viewer.md has the map.
+// In fap mode (the default) each stream's packets are decoded in the page (wire.js), the face
+// deformed (deform.js) and drawn with its PERIs (render.js), one face.js Face a stream; without
+// WebGL2, or with ?mode=frame, the server draws the frames and the page shows its images.
+// docs/web-viewer.md has the map.
 
-import { WireDecoder, parseDataFrame } from "./wire.js";
-import { deform } from "./deform.js";
-import { animatedPart, loadModel, periExponents } from "./model.js";
-import { FaceRenderer, Orbit, RenderUnavailable } from "./render.js";
-import { StreamStats } from "./stats.js";
+import { parseDataFrame } from "./wire.js";
+import { CANVAS_SIZE, Face } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
 
 const params = new URLSearchParams(location.search);
 const room = decodeURIComponent(location.pathname.replace(/^\/rooms\//, "").replace(/\/$/, ""));
 const token = params.get("token");
-const CANVAS_SIZE = 384;
 
 const $ = (id) => document.getElementById(id);
 const ui = { grid: $("grid"), status: $("status"), errors: $("errors"), peris: $("peris"), split: $("split"), mode: $("mode") };
@@ -59,145 +56,20 @@ function setStatus(text) {
   ui.status.textContent = text;
 }
 
-/** One stream's face: its decoder, its model and renderer (fap mode) or image (frame mode). */
-class Face {
-  constructor({ stream, name, model }) {
-    this.stream = stream;
-    this.name = name;
-    this.modelName = model;
-    this.decoder = new WireDecoder();
-    this.stats = new StreamStats();
-    this.frame = null; // the newest decoded frame
-    this.shown = null; // the frame the positions are of
-    this.dirty = false;
-    this.renderer = null;
-    this.model = null;
-    this.positions = null;
-    this.element = document.createElement("figure");
-    this.element.className = "face";
-    this.canvas = document.createElement("canvas");
-    this.canvas.width = this.canvas.height = CANVAS_SIZE;
-    const caption = document.createElement("figcaption");
-    caption.textContent = name;
-    this.overlay = document.createElement("div");
-    this.overlay.className = "overlay";
-    this.error = document.createElement("div");
-    this.error.className = "face-error";
-    this.error.hidden = true;
-    this.element.append(this.canvas, this.overlay, this.error, caption);
-    ui.grid.append(this.element);
-    if (state.split) this.setSplit(true);
-    if (state.mode === "fap") this.load();
-  }
-
-  async load() {
-    try {
-      this.model = await loadModel(this.modelName);
-      if (this.left) return;
-      this.renderer = new FaceRenderer(this.canvas, this.model);
-      this.renderer.orbit = new Orbit(this.canvas, () => (this.dirty = true));
-      this.positions = new Float32Array(this.model.mesh.rest.length);
-      this.dirty = true;
-    } catch (e) {
-      if (e instanceof RenderUnavailable) {
-        showError(`WebGL2 failed (${e.message}); switching to server-drawn frames`);
-        switchMode("frame");
-      } else {
-        showError(`face ${this.name}: model ${this.modelName}: ${e.message}`, this);
-      }
-    }
-  }
-
-  packet(bytes, packet) {
-    this.stats.bytes(bytes);
-    // After an error (or before the first key packet) deltas cannot be decoded: skip to a key.
-    if (!this.decoder.synced && !isKeyPacket(packet)) {
-      this.stats.lost();
-      return;
-    }
-    try {
-      const frame = this.decoder.decode(packet);
-      this.stats.frame(frame);
-      this.frame = frame;
-      this.dirty = true;
-      if (this.packetError) {
-        // The stream is back at a key packet; an error of the model stays shown.
-        this.error.hidden = true;
-        this.packetError = false;
-      }
-    } catch (e) {
-      this.stats.lost();
-      this.packetError = true;
-      showError(`face ${this.name}: stream ${this.stream}: ${e.message} (waiting for the next key packet)`, this);
-    }
-  }
-
-  image(bytes, image) {
-    this.stats.bytes(bytes);
-    if (image.kind !== "frame") return;
-    this.stats.frame({ number: image.frame, time: null });
-    this.frame = { number: image.frame };
-    const blob = new Blob([image.bytes], { type: image.format });
-    createImageBitmap(blob).then(
-      (bitmap) => {
-        const ctx = this.canvas.getContext("2d");
-        ctx.drawImage(bitmap, 0, 0, this.canvas.width, this.canvas.height);
-        bitmap.close();
-      },
-      (e) => showError(`face ${this.name}: frame ${image.frame}: the image does not decode: ${e.message}`, this),
-    );
-  }
-
-  /** Deforms and draws the newest frame if anything changed. */
-  render() {
-    if (!this.renderer || !this.dirty) return;
-    this.dirty = false;
-    if (this.frame && this.frame !== this.shown && !state.paused) {
-      // What the face animates of the frame, deformed and composed as the engine does.
-      this.animated = animatedPart(this.frame, this.model.animated);
-      deform(this.model.basis, this.model.mesh.rest, this.animated, this.positions);
-      this.shown = this.frame;
-    }
-    if (!this.shown) deform(this.model.basis, this.model.mesh.rest, emptyFrameLike(), this.positions);
-    this.renderer.setPositions(this.positions);
-    const exponents = this.shown ? periExponents(this.model.peris, this.animated) : this.model.peris.map(() => [0, 0]);
-    this.renderer.draw(exponents, { peris: state.peris, split: state.split });
-  }
-
-  /** Split view: the canvas becomes two squares wide, without PERIs on the left. */
-  setSplit(on) {
-    this.element.classList.toggle("split", on);
-    this.canvas.width = on ? 2 * CANVAS_SIZE : CANVAS_SIZE;
-    this.dirty = true;
-  }
-
-  updateOverlay(now) {
-    const s = this.stats.summary(now);
-    const frame = this.frame ? `frame ${this.frame.number}` : "waiting for a key packet";
-    const latency = s.latency === null ? "latency n/a" : `latency ${Math.round(s.latency)} ms`;
-    this.overlay.textContent = `${s.fps.toFixed(1)} fps · ${s.kbps.toFixed(2)} kbit/s · ${latency} · drops ${s.drops} · ${frame}`;
-  }
-
-  leave() {
-    this.left = true;
-    this.renderer?.dispose();
-    this.element.remove();
-  }
-}
-
-function emptyFrameLike() {
-  return { mask: new Uint8Array(69), values: new Int32Array(69), viseme: {}, expression: {} };
-}
-
-/** Whether a packet's first decision is the key flag set (wire-format.md §2: p0 = 4032 of 4096). */
-function isKeyPacket(packet) {
-  const code = ((packet[0] << 24) | ((packet[1] ?? 0) << 16) | ((packet[2] ?? 0) << 8) | (packet[3] ?? 0)) >>> 0;
-  return code >= ((0xffffffff >>> 12) * 4032) >>> 0;
-}
-
 function addFace(stream) {
   if (state.faces.has(stream.stream)) return;
-  state.faces.set(stream.stream, new Face(stream));
+  state.faces.set(
+    stream.stream,
+    new Face(stream, {
+      grid: ui.grid,
+      view: state,
+      showError,
+      onWebglFailure: (why) => {
+        showError(`WebGL2 failed (${why}); switching to server-drawn frames`);
+        switchMode("frame");
+      },
+    }),
+  );
   ui.grid.dataset.count = state.faces.size;
 }
 

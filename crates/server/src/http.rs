@@ -25,6 +25,7 @@ pub fn router(state: Arc<AppState>) -> Router {
     Router::new()
         .route("/", get(crate::web::index))
         .route("/rooms/{room}", get(crate::web::room))
+        .route("/studio", get(crate::web::studio))
         .route("/web/{*path}", get(crate::web::asset))
         .route("/healthz", get(|| async { "ok\n" }))
         .route("/metrics", get(metrics))

@@ -1,6 +1,6 @@
 //! The browser viewer (`clients/web/`), embedded in the binary so that a fresh clone serves it
-//! with nothing else: the room list at `/`, a room's page at `/rooms/{room}`, and the static
-//! files under `/web/`. Pages are revalidated on every load (`no-cache`, with an `ETag`), so a
+//! with nothing else: the room list at `/`, a room's page at `/rooms/{room}`, the FAP studio at
+//! `/studio`, and the static files under `/web/`. Pages are revalidated on every load (`no-cache`, with an `ETag`), so a
 //! new binary's viewer is seen at once; the modules and the stylesheet too, since the page
 //! imports them by fixed names.
 
@@ -39,14 +39,19 @@ const JS: &str = "text/javascript; charset=utf-8";
 pub static FILES: &[WebFile] = web_files![
     ("index.html", HTML),
     ("room.html", HTML),
+    ("studio.html", HTML),
+    ("css/studio.css", "text/css; charset=utf-8"),
     ("css/viewer.css", "text/css; charset=utf-8"),
     ("js/deform.js", JS),
+    ("js/face.js", JS),
+    ("js/fap-text.js", JS),
     ("js/model.js", JS),
     ("js/png16.js", JS),
     ("js/reconnect.js", JS),
     ("js/render.js", JS),
     ("js/rooms.js", JS),
     ("js/stats.js", JS),
+    ("js/studio.js", JS),
     ("js/viewer.js", JS),
     ("js/wire.js", JS),
 ];
@@ -113,6 +118,11 @@ pub async fn index(request: HeaderMap) -> Response {
 /// shows the server's refusal there).
 pub async fn room(Path(_room): Path<String>, request: HeaderMap) -> Response {
     page("room.html", &request)
+}
+
+/// `GET /studio`: the FAP studio (it reads the room, name and token from its form or its query).
+pub async fn studio(request: HeaderMap) -> Response {
+    page("studio.html", &request)
 }
 
 /// `GET /web/{*path}`: the viewer's files; `404` for anything else.

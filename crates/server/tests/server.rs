@@ -191,6 +191,8 @@ async fn the_viewer_pages_are_served() {
     assert!(body(&index).contains("/web/js/rooms.js"), "{index}");
     let room = http(&addr, &get("/rooms/demo")).await;
     assert!(room.starts_with("HTTP/1.1 200 OK\r\n") && body(&room).contains("/web/js/viewer.js"), "{room}");
+    let studio = http(&addr, &get("/studio")).await;
+    assert!(studio.starts_with("HTTP/1.1 200 OK\r\n") && body(&studio).contains("/web/js/studio.js"), "{studio}");
     let module = http(&addr, &get("/web/js/wire.js")).await;
     assert!(module.contains("content-type: text/javascript; charset=utf-8\r\n"), "{module}");
     assert!(module.contains("cache-control: no-cache\r\n") && module.contains("etag: \""), "{module}");

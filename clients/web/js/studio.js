@@ -1,0 +1,405 @@
+// The FAP studio (/studio): sliders for the FAPs by group, expression and viseme pickers with
+// their intensity, the head's rotation (FAP48–50, group 7); the face drawn here as the viewer
+// draws it. It joins a room as a participant (/ws/{room}/participant, with the room's join
+// token) and publishes what it shows as `.fap` text (fap-text.js; docs/protocol.md, "Data:
+// participant to server"), shows the other participants' faces from the packets the same socket
+// brings, and records what it published as a .fap file to download.
+
+import { emptyFrame, parseDataFrame } from "./wire.js";
+import { deform } from "./deform.js";
+import { animatedPart, loadModel, periExponents } from "./model.js";
+import { FaceRenderer, Orbit } from "./render.js";
+import { Face } from "./face.js";
+import { fapFile, frameLines, headerLine } from "./fap-text.js";
+import { reconnectDelay } from "./reconnect.js";
+
+const FPS = 25;
+const FRAME_MS = 1000 / FPS;
+/** A still face is published once a second (it is still there); a moving one at FPS. */
+const IDLE_MS = 1000;
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const ui = {
+  form: $("join"), room: $("room"), token: $("token"), name: $("name"), status: $("status"), errors: $("errors"),
+  faps: $("faps"), grid: $("grid"), canvas: $("own-canvas"), overlay: $("own-overlay"), ownName: $("own-name"),
+  expression: $("expression"), expressionIntensity: $("expression-intensity"), expressionValue: $("expression-value"),
+  viseme: $("viseme"), visemeBlend: $("viseme-blend"), visemeValue: $("viseme-value"),
+  reset: $("reset"), record: $("record"), download: $("download"), peris: $("peris"), link: $("link"),
+};
+
+const state = {
+  table: null, // GET /api/faps
+  frame: emptyFrame(), // what the page shows and publishes (numbers set when published)
+  sliders: new Map(), // FAP number → range input
+  changed: true,
+  model: null,
+  renderer: null,
+  positions: null,
+  socket: null,
+  joined: false,
+  attempts: 0,
+  wanted: null, // {room, token, name} once the form was sent
+  published: 0,
+  lastNumber: -1,
+  lastSent: -Infinity,
+  startedAt: 0,
+  sentHeader: false,
+  recording: null, // frames published while recording
+  recorded: [],
+  faces: new Map(), // the others: stream id → Face
+  view: { mode: "fap", peris: true, split: false, paused: false }, // what the others' faces follow
+  errors: [],
+};
+
+function showError(message, face = null) {
+  console.error(message);
+  state.errors.push(message);
+  if (face) {
+    face.error.textContent = message;
+    face.error.hidden = false;
+    return;
+  }
+  const line = document.createElement("div");
+  line.textContent = message;
+  ui.errors.append(line);
+  ui.errors.hidden = false;
+  while (ui.errors.childElementCount > 5) ui.errors.firstElementChild.remove();
+}
+
+// ---- controls ----
+
+function option(select, value, text) {
+  const o = document.createElement("option");
+  o.value = value;
+  o.textContent = text;
+  select.append(o);
+}
+
+function buildControls(table) {
+  table.expressions.forEach((name, i) => option(ui.expression, i, `${i} ${name}`));
+  table.visemes.forEach((v) => option(ui.viseme, v.viseme, `${v.viseme} ${v.name}${v.phonemes === "none" ? "" : ` (${v.phonemes})`}`));
+  for (const group of table.groups.filter((g) => g.group >= 2)) {
+    const details = document.createElement("details");
+    details.open = group.group === 2 || group.group === 4 || group.group === 7;
+    const summary = document.createElement("summary");
+    summary.textContent = `${group.group} · ${group.name} (FAP${group.first}–${group.last})`;
+    details.append(summary);
+    for (const fap of table.faps.filter((f) => f.group === group.group)) details.append(slider(fap));
+    ui.faps.append(details);
+  }
+}
+
+function slider(fap) {
+  const row = document.createElement("label");
+  row.className = "fap";
+  const name = document.createElement("span");
+  name.textContent = `${fap.fap} ${fap.name}`;
+  name.title = `${fap.unit}${fap.positive ? `, positive: ${fap.positive}` : ""}; the server accepts ±${fap.limit}`;
+  const input = document.createElement("input");
+  input.type = "range";
+  input.min = -fap.slider;
+  input.max = fap.slider;
+  input.step = 1;
+  input.value = 0;
+  input.dataset.fap = fap.fap;
+  const value = document.createElement("output");
+  value.textContent = "0";
+  input.addEventListener("input", () => setFap(fap.fap, Number(input.value)));
+  input.addEventListener("dblclick", () => setFap(fap.fap, 0));
+  row.append(name, input, value);
+  state.sliders.set(fap.fap, { input, value });
+  return row;
+}
+
+/** Sets FAP `n` (3..68) to `v`: in the mask while it is not 0. */
+function setFap(n, v) {
+  const s = state.sliders.get(n);
+  if (!s) throw new Error(`FAP${n} has no slider`);
+  const value = Math.max(Number(s.input.min), Math.min(Number(s.input.max), Math.round(v)));
+  s.input.value = value;
+  s.value.textContent = String(value);
+  state.frame.values[n] = value;
+  state.frame.mask[n] = value !== 0 ? 1 : 0;
+  state.changed = true;
+}
+
+/** FAP2: expression `select` (0..6) at `intensity` (0..63); neutral or 0 leaves the mask. */
+function setExpression(select, intensity) {
+  ui.expression.value = select;
+  ui.expressionIntensity.value = intensity;
+  ui.expressionValue.textContent = String(intensity);
+  state.frame.expression = { select1: select, intensity1: intensity, select2: 0, intensity2: 0, init_face: false, def: false };
+  state.frame.mask[2] = select !== 0 && intensity > 0 ? 1 : 0;
+  state.changed = true;
+}
+
+/** FAP1: viseme `select` (0..14) at `blend` (0..63, all of it on the viseme at 63). */
+function setViseme(select, blend) {
+  ui.viseme.value = select;
+  ui.visemeBlend.value = blend;
+  ui.visemeValue.textContent = String(blend);
+  state.frame.viseme = { select1: select, select2: 0, blend, def: false };
+  state.frame.mask[1] = select !== 0 && blend > 0 ? 1 : 0;
+  state.changed = true;
+}
+
+function resetAll() {
+  for (const n of state.sliders.keys()) setFap(n, 0);
+  setExpression(0, 0);
+  setViseme(0, 0);
+}
+
+ui.expression.addEventListener("change", () => setExpression(Number(ui.expression.value), Number(ui.expressionIntensity.value)));
+ui.expressionIntensity.addEventListener("input", () => setExpression(Number(ui.expression.value), Number(ui.expressionIntensity.value)));
+ui.viseme.addEventListener("change", () => setViseme(Number(ui.viseme.value), Number(ui.visemeBlend.value)));
+ui.visemeBlend.addEventListener("input", () => setViseme(Number(ui.viseme.value), Number(ui.visemeBlend.value)));
+ui.reset.addEventListener("click", resetAll);
+ui.peris.addEventListener("change", () => {
+  state.view.peris = ui.peris.checked;
+  state.changed = true;
+  for (const f of state.faces.values()) f.dirty = true;
+});
+
+// ---- recording ----
+
+function startRecording() {
+  state.recording = [];
+  ui.record.textContent = "stop";
+  ui.download.disabled = true;
+}
+
+function stopRecording() {
+  state.recorded = state.recording ?? [];
+  state.recording = null;
+  ui.record.textContent = "record";
+  ui.download.disabled = state.recorded.length === 0;
+  ui.download.textContent = `download .fap (${state.recorded.length} frames)`;
+}
+
+function recordedText() {
+  return fapFile(ui.name.value || "studio", FPS, state.recorded);
+}
+
+ui.record.addEventListener("click", () => (state.recording ? stopRecording() : startRecording()));
+ui.download.addEventListener("click", () => {
+  const blob = new Blob([recordedText()], { type: "text/plain" });
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = `${ui.name.value || "studio"}.fap`;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+});
+
+// ---- the socket ----
+
+function join(wanted) {
+  state.wanted = wanted;
+  const url = new URL(location.href);
+  url.searchParams.set("room", wanted.room);
+  url.searchParams.set("name", wanted.name);
+  history.replaceState(null, "", url.pathname + url.search); // the token stays out of the address
+  ui.link.innerHTML = "";
+  const watch = document.createElement("a");
+  watch.href = `/rooms/${encodeURIComponent(wanted.room)}`;
+  watch.textContent = `watch room ${wanted.room}`;
+  watch.target = "_blank";
+  ui.link.append(watch);
+  state.socket?.close();
+  connect();
+}
+
+function connect() {
+  const { room, token, name } = state.wanted;
+  const scheme = location.protocol === "https:" ? "wss:" : "ws:";
+  const socket = new WebSocket(`${scheme}//${location.host}/ws/${encodeURIComponent(room)}/participant`);
+  socket.binaryType = "arraybuffer";
+  state.socket = socket;
+  ui.status.textContent = `joining room ${room} as ${name}…`;
+  socket.onopen = () => socket.send(JSON.stringify({ type: "hello", name, token }));
+  socket.onmessage = (e) => (typeof e.data === "string" ? control(e.data) : data(e.data));
+  socket.onclose = (e) => {
+    if (state.socket !== socket) return;
+    const wasJoined = state.joined;
+    state.joined = false;
+    clearFaces();
+    ui.overlay.textContent = "not joined";
+    // A refusal (wrong token, name taken) does not get better by retrying.
+    if ([1008, 1009].includes(e.code)) {
+      ui.status.textContent = `refused: ${e.reason || `code ${e.code}`}`;
+      return;
+    }
+    const delay = reconnectDelay(state.attempts);
+    state.attempts += 1;
+    const why = e.reason ? `: ${e.reason}` : e.code === 1006 ? " (the connection failed)" : ` (code ${e.code})`;
+    ui.status.textContent = `${wasJoined ? "disconnected" : "could not join"}${why}; trying again in ${(delay / 1000).toFixed(1)} s`;
+    setTimeout(() => state.socket === socket && connect(), delay);
+  };
+}
+
+function control(text) {
+  let message;
+  try {
+    message = JSON.parse(text);
+  } catch {
+    showError(`the server sent a text message that is not JSON: ${text.slice(0, 80)}`);
+    return;
+  }
+  switch (message.type) {
+    case "room":
+      state.joined = true;
+      state.attempts = 0;
+      state.sentHeader = false; // each socket is a new text input on the server
+      state.startedAt = performance.now();
+      state.lastNumber = -1;
+      state.changed = true;
+      clearFaces();
+      message.streams.forEach(addFace);
+      ui.ownName.textContent = `${state.wanted.name} (you, stream ${message.you})`;
+      ui.status.textContent = `in room ${message.room} as ${state.wanted.name}: ${message.streams.length} other participant(s), ${message.viewers} viewer(s)`;
+      break;
+    case "joined":
+      addFace(message);
+      break;
+    case "left":
+      state.faces.get(message.stream)?.leave();
+      state.faces.delete(message.stream);
+      break;
+    case "error":
+      showError(`server: ${message.code}: ${message.message}`);
+      break;
+    default:
+      break;
+  }
+}
+
+function data(buffer) {
+  const bytes = new Uint8Array(buffer);
+  try {
+    const parsed = parseDataFrame(bytes);
+    if (!parsed.image) state.faces.get(parsed.stream)?.packet(bytes.length, parsed.packet);
+  } catch (e) {
+    showError(`a binary message the page cannot read: ${e.message}`);
+  }
+}
+
+function addFace(info) {
+  if (state.faces.has(info.stream)) return;
+  state.faces.set(info.stream, new Face(info, { grid: ui.grid, view: state.view, showError }));
+}
+
+function clearFaces() {
+  for (const f of state.faces.values()) f.leave();
+  state.faces.clear();
+}
+
+/** Publishes the current frame if it changed (or a second passed), numbered by the clock. */
+function publish(now) {
+  if (!state.joined || state.socket?.readyState !== WebSocket.OPEN) return;
+  if (!state.changed && now - state.lastSent < IDLE_MS) return;
+  const number = Math.max(state.lastNumber + 1, Math.floor((now - state.startedAt) / FRAME_MS));
+  const frame = { ...state.frame, number, mask: state.frame.mask.slice(), values: state.frame.values.slice() };
+  let text = frameLines(frame);
+  if (!state.sentHeader) {
+    // The declared count of a live stream is not known; the server does not go by it.
+    text = headerLine(state.wanted.name, FPS, 0) + text;
+    state.sentHeader = true;
+  }
+  state.socket.send(JSON.stringify({ type: "fap_text", text }));
+  state.lastNumber = number;
+  state.lastSent = now;
+  state.changed = false;
+  state.published += 1;
+  state.recording?.push(frame);
+}
+
+// ---- drawing ----
+
+async function loadOwnFace() {
+  try {
+    state.model = await loadModel("default");
+    state.renderer = new FaceRenderer(ui.canvas, state.model);
+    state.renderer.orbit = new Orbit(ui.canvas, () => (state.changed = true));
+    state.positions = new Float32Array(state.model.mesh.rest.length);
+    state.redraw = true;
+  } catch (e) {
+    showError(`the studio cannot draw its face: ${e.message}`);
+  }
+}
+
+function drawOwn() {
+  if (!state.renderer) return;
+  const animated = animatedPart(state.frame, state.model.animated);
+  deform(state.model.basis, state.model.mesh.rest, animated, state.positions);
+  state.renderer.setPositions(state.positions);
+  state.renderer.draw(periExponents(state.model.peris, animated), { peris: state.view.peris });
+}
+
+let lastDrawn = null;
+function animate(now) {
+  const key = state.changed || state.redraw;
+  publish(now);
+  if (key || lastDrawn === null) {
+    drawOwn();
+    lastDrawn = now;
+    state.redraw = false;
+  }
+  ui.overlay.textContent = state.joined
+    ? `publishing · ${state.published} frames sent · frame ${state.lastNumber}${state.recording ? ` · recording ${state.recording.length}` : ""}`
+    : "not joined";
+  for (const face of state.faces.values()) {
+    face.render();
+    face.updateOverlay(now);
+  }
+  requestAnimationFrame(animate);
+}
+
+ui.form.addEventListener("submit", (e) => {
+  e.preventDefault();
+  join({ room: ui.room.value.trim(), token: ui.token.value.trim(), name: ui.name.value.trim() });
+});
+
+async function start() {
+  ui.room.value = params.get("room") ?? "demo";
+  ui.name.value = params.get("name") ?? "studio";
+  ui.token.value = params.get("token") ?? "";
+  try {
+    const response = await fetch("/api/faps");
+    if (!response.ok) throw new Error(`${response.status} ${response.statusText}`);
+    state.table = await response.json();
+    buildControls(state.table);
+  } catch (e) {
+    showError(`GET /api/faps: ${e.message}: the studio has no FAP table to build its sliders from`);
+  }
+  await loadOwnFace();
+  requestAnimationFrame(animate);
+  if (params.get("token") && params.get("room")) join({ room: ui.room.value, token: ui.token.value, name: ui.name.value });
+}
+
+start();
+
+/**
+ * For tests only (tests/browser_studio.rs drives it through the DevTools protocol); not an API.
+ * `setFap(n, v)`, `setExpression`, `setViseme` move the controls as a person would; `frame()`
+ * is what the page shows; `published()` how many frames it sent; `record(on)` and
+ * `recordedText()` the .fap file the download button gives; `others()` the other faces.
+ */
+window.facecastStudio = {
+  get ready() {
+    return state.joined && !!state.renderer;
+  },
+  errors: () => [...state.errors],
+  setFap,
+  setExpression,
+  setViseme,
+  resetAll,
+  frame: () => ({ mask: [...state.frame.mask], values: [...state.frame.values], number: state.lastNumber }),
+  published: () => state.published,
+  record: (on) => (on ? startRecording() : stopRecording()),
+  recordedText,
+  others: () => [...state.faces.values()].map((f) => ({ stream: f.stream, name: f.name, frame: f.frame?.number ?? null })),
+  pixels: () => {
+    drawOwn();
+    return { width: ui.canvas.width, height: ui.canvas.height, data: state.renderer.readPixels() };
+  },
+};

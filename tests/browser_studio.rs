@@ -1,0 +1,169 @@
+//! The FAP studio end to end in headless Chromium: a server with the james face, a room with one
+//! other participant ("peer", publishing through `facecast-client`), the studio page joined to it
+//! by `clients/web/e2e/drive-studio.mjs` (DevTools protocol over a pipe). The driver moves the
+//! brow sliders and picks an expression as a person would; a second viewer — this test's own
+//! socket — sees the studio's stream change to exactly those values; the studio shows the peer;
+//! its recording downloads as a `.fap` file that parses and holds the change; a wrong token is
+//! refused on the page. Screenshots go to `target/browser-artifacts/studio/`. Without Chromium or
+//! node the test says SKIPPED and passes.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::time::Duration;
+
+use common::{TestServer, within};
+use facecast_client::{Event, ParticipantClient, ViewerClient};
+use facecast_server::demo::Clip;
+use facecast_server::{Config, Faces, Server};
+use fap_codec::text::{ParseOptions, parse};
+use fap_codec::{FapFrame, FrameRate};
+use peri_engine::Face;
+
+const ROOM: &str = "studio-test";
+const RAISED: i32 = 600;
+
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("FACECAST_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
+    path.is_file().then_some(path)
+}
+
+fn node_found() -> bool {
+    Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Whether `frame` has the brows the driver raised and the expression it picked.
+fn shows_the_change(frame: &FapFrame) -> bool {
+    (31..=36).all(|n| frame.get(n) == Some(RAISED))
+        && frame.mask.contains(2)
+        && (frame.expression.select1, frame.expression.intensity1) == (1, 40)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_studio_publishes_what_its_sliders_show() {
+    let Some(chromium) = chromium() else {
+        println!("SKIPPED: chromium not found at /usr/bin/chromium or $FACECAST_CHROMIUM (install chromium)");
+        return;
+    };
+    if !node_found() {
+        println!("SKIPPED: node not found (install nodejs to run the browser test)");
+        return;
+    }
+    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
+    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
+    let server = TestServer::run(Server::bind_with_faces(config, Faces::single("default", face)).await.unwrap());
+    let room = server.rooms.create(Some(ROOM), false).unwrap();
+    let token = room.token.expose().to_owned();
+
+    // The other participant publishes a talking clip for as long as the test runs.
+    let fps = FrameRate::per_second(25);
+    let mut peer = ParticipantClient::connect(&server.url, ROOM, "peer", &token, None, fps).await.unwrap();
+    let peer_task = tokio::spawn(async move {
+        for n in 0.. {
+            if peer.send_frame(&Clip::Talker.frame(n)).await.is_err() {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(40)).await;
+        }
+    });
+    let mut viewer = ViewerClient::connect(&server.url, ROOM, None).await.unwrap();
+
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("browser-artifacts/studio");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut driver = Command::new("node")
+        .arg(repo().join("clients/web/e2e/drive-studio.mjs"))
+        .arg(&chromium)
+        .args([&server.url, ROOM, &token])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node runs");
+    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
+    let stdout = driver.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let next_line = |what: &str| {
+        lines.recv_timeout(Duration::from_secs(240)).unwrap_or_else(|_| panic!("the driver did not print {what}"))
+    };
+    let mut line = tokio::task::block_in_place(|| next_line("MOVED or its result"));
+
+    // The second viewer: the studio's stream, once it joined, comes to show the sliders' values.
+    let mut studio_stream = None;
+    let mut seen = None;
+    if line == "MOVED" {
+        seen = Some(
+            within("the studio's change at a second viewer", async {
+                loop {
+                    match viewer.next_event().await.expect("the viewer's socket stays open") {
+                        Event::Joined(info) if info.name == "studio" => studio_stream = Some(info.stream),
+                        Event::Frame { stream, frame, .. } if Some(stream) == studio_stream => {
+                            if shows_the_change(&frame) {
+                                return frame;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            })
+            .await,
+        );
+        line = tokio::task::block_in_place(|| next_line("its result"));
+    }
+    let output = tokio::task::block_in_place(|| driver.wait_with_output()).unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let result: serde_json::Value = serde_json::from_str(line.trim())
+        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{line}\n{stderr}"));
+    assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
+    println!("screenshots in {}", out.display());
+    for key in ["sliders", "others", "ownPixels", "raisedPixels", "published", "downloadLabel", "refusal"] {
+        println!("{key}: {}", result[key]);
+    }
+    assert_eq!(result["errors"], serde_json::json!([]), "the page reported errors");
+    let seen = seen.expect("the driver moved the controls");
+    assert!(shows_the_change(&seen), "{seen:?}");
+
+    // Sliders for every low-level FAP, and the studio's own face drawn.
+    assert_eq!(result["sliders"], 66);
+    assert!(result["ownPixels"].as_u64().unwrap() > 20_000, "the studio's face: {}", result["ownPixels"]);
+    assert_eq!(
+        result["slid"],
+        serde_json::json!([RAISED, RAISED, RAISED, RAISED, RAISED, RAISED]),
+        "the sliders took the values"
+    );
+    // The other participant is shown.
+    let others = result["others"].as_array().unwrap();
+    assert!(others.iter().any(|o| o["name"] == "peer" && o["frame"].is_u64()), "{others:?}");
+
+    // The recording downloads as a .fap file that parses, its frames rising, the change in it.
+    let text = result["recorded"].as_str().unwrap();
+    let file = parse(text.as_bytes(), &ParseOptions::default()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(file.header.fps, fps);
+    assert!(file.frames.len() >= 2, "{} frames recorded", file.frames.len());
+    assert!(file.frames.windows(2).all(|w| w[0].number < w[1].number));
+    assert!(file.frames.iter().any(shows_the_change), "the recording holds the change");
+    assert!(!shows_the_change(&file.frames[0]), "the recording starts before it");
+    let label = result["downloadLabel"].as_str().unwrap();
+    assert_eq!(label, format!("download .fap ({} frames)", file.frames.len()));
+
+    // A wrong token: the server's refusal, shown on the page.
+    let refusal = result["refusal"].as_str().unwrap();
+    assert!(refusal.contains("join token is missing or wrong"), "{refusal}");
+    assert!(out.join("studio.png").is_file());
+
+    peer_task.abort();
+    viewer.close().await;
+    server.stop().await;
+}
