@@ -109,10 +109,10 @@ async fn the_studio_publishes_what_its_sliders_show() {
                 loop {
                     match viewer.next_event().await.expect("the viewer's socket stays open") {
                         Event::Joined(info) if info.name == "studio" => studio_stream = Some(info.stream),
-                        Event::Frame { stream, frame, .. } if Some(stream) == studio_stream => {
-                            if shows_the_change(&frame) {
-                                return frame;
-                            }
+                        Event::Frame { stream, frame, .. }
+                            if Some(stream) == studio_stream && shows_the_change(&frame) =>
+                        {
+                            return frame;
                         }
                         _ => {}
                     }
