@@ -5,17 +5,15 @@
 //! below it), the page's deformed vertices equal the engine's for the same frame within 1e-4,
 //! the frame-mode fallback shows the server's images, the face leaves when its publisher does,
 //! and bad input (a malformed packet, a missing room) shows its error. Screenshots go to
-//! `target/browser-artifacts/`. Without Chromium or node the test says SKIPPED and passes.
+//! `target/browser-artifacts/viewer/`. Without Chromium or node the test says SKIPPED and passes.
 
 mod common;
 
-use std::io::{BufRead, BufReader, Write};
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Arc;
-use std::time::Duration;
 
 use common::TestServer;
+use common::browser::{Child, Driver, artifacts, chromium_or_skip, repo};
 use facecast_server::{Config, Faces, Server};
 use fap_codec::text::{ParseOptions, parse};
 use peri_engine::Face;
@@ -26,47 +24,16 @@ const MIN_FACE_PIXELS: u64 = 20_000;
 /// The PERI check holds a frame of the 300-frame sample whose brows are up (from frame 25 on).
 const HOLD: &str = "300:40:280";
 
-fn chromium() -> Option<PathBuf> {
-    let path = std::env::var_os("FACECAST_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
-    path.is_file().then_some(path)
-}
-
-fn node_found() -> bool {
-    Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success())
-}
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn artifacts() -> PathBuf {
-    Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("browser-artifacts")
-}
-
-/// Kills the child when dropped (a failed assertion must not leave `send --loop` running).
-struct Child(std::process::Child);
-
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 fn count(v: &serde_json::Value, key: &str) -> u64 {
     v[key].as_u64().unwrap_or_else(|| panic!("{key} in {v}"))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_viewer_draws_the_faces_the_engine_deforms() {
-    let Some(chromium) = chromium() else {
-        println!("SKIPPED: chromium not found at /usr/bin/chromium or $FACECAST_CHROMIUM (install chromium)");
-        return;
+    let chromium = match chromium_or_skip() {
+        Ok(path) => path,
+        Err(skipped) => return println!("{skipped}"),
     };
-    if !node_found() {
-        println!("SKIPPED: node not found (install nodejs to run the browser test)");
-        return;
-    }
     let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
     let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
     let server =
@@ -74,19 +41,11 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     let room = server.rooms.create(Some(ROOM), false).unwrap();
     let token = room.token.expose().to_owned();
 
-    let out = artifacts();
-    let _ = std::fs::remove_dir_all(&out);
-    let mut driver = Command::new("node")
-        .arg(repo().join("clients/web/e2e/drive-viewer.mjs"))
-        .arg(&chromium)
-        .args([&server.url, ROOM])
-        .arg(&out)
-        .args([HOLD, "leave"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node runs");
+    let out = artifacts("viewer");
+    let mut driver = Driver::spawn(
+        "drive-viewer.mjs",
+        &[chromium.as_os_str(), server.url.as_ref(), ROOM.as_ref(), out.as_os_str(), HOLD.as_ref(), "leave".as_ref()],
+    );
     let fixture = repo().join("tests/fixtures/raised-brows.fap");
     let send = Child(
         Command::new(env!("CARGO_BIN_EXE_facecast"))
@@ -98,30 +57,14 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
             .unwrap(),
     );
     // The driver's stdout: a line LEAVE (stop the publisher, then answer on its stdin), then the
-    // result. Read on a thread; the test waits with a bound.
-    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
-    let stdout = driver.stdout.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if lines_tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let next_line = |what: &str| {
-        lines.recv_timeout(Duration::from_secs(240)).unwrap_or_else(|_| panic!("the driver did not print {what}"))
-    };
-    let mut line = tokio::task::block_in_place(|| next_line("LEAVE or its result"));
+    // result.
+    let mut line = tokio::task::block_in_place(|| driver.next_line("LEAVE or its result"));
     if line == "LEAVE" {
         drop(send);
-        driver.stdin.take().unwrap().write_all(b"go\n").unwrap();
-        line = tokio::task::block_in_place(|| next_line("its result"));
+        driver.answer("go\n");
+        line = tokio::task::block_in_place(|| driver.next_line("its result"));
     }
-    let output = tokio::task::block_in_place(|| driver.wait_with_output()).unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let result: serde_json::Value = serde_json::from_str(line.trim())
-        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{line}\n{stderr}"));
-    assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
+    let result = tokio::task::block_in_place(|| driver.result(&line));
     println!("screenshots in {}", out.display());
     for key in [
         "nonBlank",

@@ -9,12 +9,10 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
+use common::browser::{Driver, artifacts, chromium_or_skip, repo};
 use common::{TestServer, within};
 use facecast_client::{Event, ParticipantClient, ViewerClient};
 use facecast_server::demo::Clip;
@@ -26,19 +24,6 @@ use peri_engine::Face;
 const ROOM: &str = "studio-test";
 const RAISED: i32 = 600;
 
-fn chromium() -> Option<PathBuf> {
-    let path = std::env::var_os("FACECAST_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
-    path.is_file().then_some(path)
-}
-
-fn node_found() -> bool {
-    Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success())
-}
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// Whether `frame` has the brows the driver raised and the expression it picked.
 fn shows_the_change(frame: &FapFrame) -> bool {
     (31..=36).all(|n| frame.get(n) == Some(RAISED))
@@ -48,14 +33,10 @@ fn shows_the_change(frame: &FapFrame) -> bool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_studio_publishes_what_its_sliders_show() {
-    let Some(chromium) = chromium() else {
-        println!("SKIPPED: chromium not found at /usr/bin/chromium or $FACECAST_CHROMIUM (install chromium)");
-        return;
+    let chromium = match chromium_or_skip() {
+        Ok(path) => path,
+        Err(skipped) => return println!("{skipped}"),
     };
-    if !node_found() {
-        println!("SKIPPED: node not found (install nodejs to run the browser test)");
-        return;
-    }
     let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
     let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
     let server = TestServer::run(Server::bind_with_faces(config, Faces::single("default", face)).await.unwrap());
@@ -75,30 +56,12 @@ async fn the_studio_publishes_what_its_sliders_show() {
     });
     let mut viewer = ViewerClient::connect(&server.url, ROOM, None).await.unwrap();
 
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("browser-artifacts/studio");
-    let _ = std::fs::remove_dir_all(&out);
-    let mut driver = Command::new("node")
-        .arg(repo().join("clients/web/e2e/drive-studio.mjs"))
-        .arg(&chromium)
-        .args([&server.url, ROOM, &token])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node runs");
-    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
-    let stdout = driver.stdout.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if lines_tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let next_line = |what: &str| {
-        lines.recv_timeout(Duration::from_secs(240)).unwrap_or_else(|_| panic!("the driver did not print {what}"))
-    };
-    let mut line = tokio::task::block_in_place(|| next_line("MOVED or its result"));
+    let out = artifacts("studio");
+    let driver = Driver::spawn(
+        "drive-studio.mjs",
+        &[chromium.as_os_str(), server.url.as_ref(), ROOM.as_ref(), token.as_ref(), out.as_os_str()],
+    );
+    let mut line = tokio::task::block_in_place(|| driver.next_line("MOVED or its result"));
 
     // The second viewer: the studio's stream, once it joined, comes to show the sliders' values.
     let mut studio_stream = None;
@@ -120,13 +83,9 @@ async fn the_studio_publishes_what_its_sliders_show() {
             })
             .await,
         );
-        line = tokio::task::block_in_place(|| next_line("its result"));
+        line = tokio::task::block_in_place(|| driver.next_line("its result"));
     }
-    let output = tokio::task::block_in_place(|| driver.wait_with_output()).unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let result: serde_json::Value = serde_json::from_str(line.trim())
-        .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{line}\n{stderr}"));
-    assert!(result.get("failure").is_none(), "the driver failed: {}\n{stderr}", result["failure"]);
+    let result = tokio::task::block_in_place(|| driver.result(&line));
     println!("screenshots in {}", out.display());
     for key in ["sliders", "others", "ownPixels", "raisedPixels", "published", "downloadLabel", "refusal"] {
         println!("{key}: {}", result[key]);

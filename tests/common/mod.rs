@@ -2,6 +2,8 @@
 //! process until the test stops it, and bounded waits. Each file uses what it needs.
 #![allow(dead_code)]
 
+pub mod browser;
+
 use std::sync::Arc;
 use std::time::Duration;
 

@@ -1,6 +1,6 @@
 // A minimal DevTools-protocol client over --remote-debugging-pipe (file descriptors 3 and 4,
 // NUL-separated JSON): enough to open a page, evaluate in it and take screenshots, with no npm
-// package. Used by drive-viewer.mjs.
+// package. Used by drive-viewer.mjs and drive-studio.mjs.
 
 import { spawn } from "node:child_process";
 import { mkdtempSync, rmSync } from "node:fs";
@@ -75,6 +75,24 @@ export async function launch(executable) {
     }
   };
   return { send, close, onEvent: (l) => listeners.push(l), stderr: () => stderr };
+}
+
+/**
+ * Polls `expression` in `page` every 100 ms until it is truthy, and returns it; after `timeoutMs`
+ * throws, naming `what`, the value of `errorsExpression` (the page's own error list) and the
+ * console.
+ */
+export async function waitFor(page, what, expression, errorsExpression, timeoutMs = 60000) {
+  const end = Date.now() + timeoutMs;
+  for (;;) {
+    const value = await page.evaluate(expression).catch(() => null);
+    if (value) return value;
+    if (Date.now() > end) {
+      const errors = await page.evaluate(errorsExpression).catch((e) => e.message);
+      throw new Error(`timed out waiting for ${what}; page errors: ${JSON.stringify(errors)}; console: ${page.console.join(" | ")}`);
+    }
+    await new Promise((r) => setTimeout(r, 100));
+  }
 }
 
 /** A page (tab) of `browser` with the methods the driver needs. */

@@ -10,24 +10,14 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage } from "./cdp.mjs";
+import { launch, openPage, waitFor as waitForIn } from "./cdp.mjs";
 
 const [chromium, url, room, token, out, peer = "peer", brows = "600"] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-async function waitFor(page, what, expression, timeoutMs = 60000) {
-  const end = Date.now() + timeoutMs;
-  for (;;) {
-    const value = await page.evaluate(expression).catch(() => null);
-    if (value) return value;
-    if (Date.now() > end) {
-      const errors = await page.evaluate("window.facecastStudio ? facecastStudio.errors() : 'no test hook'").catch((e) => e.message);
-      throw new Error(`timed out waiting for ${what}; page errors: ${JSON.stringify(errors)}; console: ${page.console.join(" | ")}`);
-    }
-    await sleep(100);
-  }
-}
+const waitFor = (page, what, expression, timeoutMs) =>
+  waitForIn(page, what, expression, "window.facecastStudio ? facecastStudio.errors() : 'no test hook'", timeoutMs);
 
 /** Moves the slider of FAP `n` to `value` the way the browser reports a drag: value, then `input`. */
 const slide = (n, value) => `(() => { const s = document.querySelector('input[data-fap="${n}"]');

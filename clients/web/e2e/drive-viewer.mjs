@@ -8,25 +8,15 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage } from "./cdp.mjs";
+import { launch, openPage, waitFor as waitForIn } from "./cdp.mjs";
 
 const [chromium, url, room, out, hold = "1:0:0", leave] = process.argv.slice(2);
 const [period, from, to] = hold.split(":").map(Number);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-async function waitFor(page, what, expression, timeoutMs = 60000) {
-  const end = Date.now() + timeoutMs;
-  for (;;) {
-    const value = await page.evaluate(expression).catch(() => null);
-    if (value) return value;
-    if (Date.now() > end) {
-      const errors = await page.evaluate("window.facecastTest ? facecastTest.errors() : 'no test hook'").catch((e) => e.message);
-      throw new Error(`timed out waiting for ${what}; page errors: ${JSON.stringify(errors)}; console: ${page.console.join(" | ")}`);
-    }
-    await sleep(100);
-  }
-}
+const waitFor = (page, what, expression, timeoutMs) =>
+  waitForIn(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
 
 // In-page helpers: how many pixels differ from the background, and where two captures differ.
 const HELPERS = `

@@ -8,6 +8,27 @@ import { animatedPart, loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit, RenderUnavailable } from "./render.js";
 import { StreamStats } from "./stats.js";
 
+/**
+ * A page's way of showing errors: `show(message, face)` logs the message, keeps it in `kept` (the
+ * test hooks read it) and shows it on `face` when given, else in `box` (the last five).
+ */
+export function errorShower(box, kept) {
+  return (message, face = null) => {
+    console.error(message);
+    kept.push(message);
+    if (face) {
+      face.error.textContent = message;
+      face.error.hidden = false;
+      return;
+    }
+    const line = document.createElement("div");
+    line.textContent = message;
+    box.append(line);
+    box.hidden = false;
+    while (box.childElementCount > 5) box.firstElementChild.remove();
+  };
+}
+
 /** A face's canvas is this many pixels square (two squares wide when split). */
 export const CANVAS_SIZE = 384;
 

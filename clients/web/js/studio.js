@@ -9,7 +9,7 @@ import { emptyFrame, parseDataFrame } from "./wire.js";
 import { deform } from "./deform.js";
 import { animatedPart, loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit } from "./render.js";
-import { Face } from "./face.js";
+import { Face, errorShower } from "./face.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
 import { reconnectDelay } from "./reconnect.js";
 
@@ -52,20 +52,7 @@ const state = {
   errors: [],
 };
 
-function showError(message, face = null) {
-  console.error(message);
-  state.errors.push(message);
-  if (face) {
-    face.error.textContent = message;
-    face.error.hidden = false;
-    return;
-  }
-  const line = document.createElement("div");
-  line.textContent = message;
-  ui.errors.append(line);
-  ui.errors.hidden = false;
-  while (ui.errors.childElementCount > 5) ui.errors.firstElementChild.remove();
-}
+const showError = errorShower(ui.errors, state.errors);
 
 // ---- controls ----
 

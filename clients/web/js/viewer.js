@@ -5,7 +5,7 @@
 // docs/web-viewer.md has the map.
 
 import { parseDataFrame } from "./wire.js";
-import { CANVAS_SIZE, Face } from "./face.js";
+import { CANVAS_SIZE, Face, errorShower } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
 
 const params = new URLSearchParams(location.search);
@@ -37,20 +37,7 @@ const state = {
 };
 
 /** Shows an error on the page (and keeps it for the test hook); `face` scopes it to one face. */
-function showError(message, face = null) {
-  console.error(message);
-  state.errors.push(message);
-  if (face) {
-    face.error.textContent = message;
-    face.error.hidden = false;
-    return;
-  }
-  const line = document.createElement("div");
-  line.textContent = message;
-  ui.errors.append(line);
-  ui.errors.hidden = false;
-  while (ui.errors.childElementCount > 5) ui.errors.firstElementChild.remove();
-}
+const showError = errorShower(ui.errors, state.errors);
 
 function setStatus(text) {
   ui.status.textContent = text;
