@@ -125,3 +125,24 @@ export async function openPage(browser, width, height) {
     },
   };
 }
+
+/**
+ * Runs a driver: launches `executable`, opens a page of `width` × `height`, and calls
+ * `body(page, result)`, which fills `result`; then closes the browser and prints `result` as one
+ * JSON line, with `failure` set if `body` threw (the Rust test reads that line). `result.console`
+ * is the page's console.
+ */
+export async function drive(executable, width, height, body) {
+  const result = {};
+  const browser = await launch(executable);
+  try {
+    const page = await openPage(browser, width, height);
+    await body(page, result);
+    result.console = page.console;
+  } catch (e) {
+    result.failure = e.message;
+  } finally {
+    await browser.close();
+  }
+  process.stdout.write(JSON.stringify(result) + "\n");
+}

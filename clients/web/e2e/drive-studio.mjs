@@ -10,7 +10,7 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage, waitFor as waitForIn } from "./cdp.mjs";
+import { drive, waitFor as waitForIn } from "./cdp.mjs";
 
 const [chromium, url, room, token, out, peer = "peer", brows = "600"] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
@@ -31,10 +31,7 @@ const pick = (id, value, range, level) => `(() => { const s = document.getElemen
 const COUNT = `(p => { let n = 0; for (let i = 0; i < p.data.length; i += 4) {
   if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) n++; } return n; })`;
 
-const result = {};
-const browser = await launch(chromium);
-try {
-  const page = await openPage(browser, 1400, 1000);
+await drive(chromium, 1400, 1000, async (page, result) => {
   const query = new URLSearchParams({ room, token, name: "studio" });
   await page.navigate(`${url}/studio?${query}`);
   await waitFor(page, "the studio to join and draw", "!!window.facecastStudio && facecastStudio.ready");
@@ -59,10 +56,4 @@ try {
   // A wrong token is refused with the server's reason, and the page says so.
   await page.navigate(`${url}/studio?${new URLSearchParams({ room, token: "wrong", name: "intruder" })}`);
   result.refusal = await waitFor(page, "the refusal", "(t => t.startsWith('refused') && t)(document.getElementById('status').textContent)", 20000);
-  result.console = page.console;
-} catch (e) {
-  result.failure = e.message;
-} finally {
-  await browser.close();
-}
-process.stdout.write(JSON.stringify(result) + "\n");
+});

@@ -8,7 +8,7 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage, waitFor as waitForIn } from "./cdp.mjs";
+import { drive, waitFor as waitForIn } from "./cdp.mjs";
 
 const [chromium, url, room, out, hold = "1:0:0", leave] = process.argv.slice(2);
 const [period, from, to] = hold.split(":").map(Number);
@@ -29,10 +29,7 @@ window.__diff = (a, b) => { const h = a.height, w = a.width; let upper = 0, lowe
   return { upper, lower, sum }; };  // readPixels rows run bottom up: y >= h/2 is the top half
 `;
 
-const result = {};
-const browser = await launch(chromium);
-try {
-  const page = await openPage(browser, 1280, 900);
+await drive(chromium, 1280, 900, async (page, result) => {
   await page.navigate(`${url}/rooms/${room}`);
   await waitFor(page, "the test hook", "!!window.facecastTest && facecastTest.ready");
   result.mode = await page.evaluate("facecastTest.mode()");
@@ -103,11 +100,4 @@ try {
   // A room that does not exist says so.
   await page.navigate(`${url}/rooms/nowhere`);
   result.noRoomError = await waitFor(page, "the missing room's message", "window.facecastTest && facecastTest.errors().join(' | ')", 20000);
-
-  result.console = page.console;
-} catch (e) {
-  result.failure = e.message;
-} finally {
-  await browser.close();
-}
-process.stdout.write(JSON.stringify(result) + "\n");
+});

@@ -29,6 +29,16 @@ export function errorShower(box, kept) {
   };
 }
 
+/** A control message (a text frame) as an object, or null once `showError` said it is not JSON. */
+export function parseControl(text, showError) {
+  try {
+    return JSON.parse(text);
+  } catch {
+    showError(`the server sent a text message that is not JSON: ${text.slice(0, 80)}`);
+    return null;
+  }
+}
+
 /** A face's canvas is this many pixels square (two squares wide when split). */
 export const CANVAS_SIZE = 384;
 

@@ -9,7 +9,7 @@ import { emptyFrame, parseDataFrame } from "./wire.js";
 import { deform } from "./deform.js";
 import { animatedPart, loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit } from "./render.js";
-import { Face, errorShower } from "./face.js";
+import { Face, errorShower, parseControl } from "./face.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
 import { reconnectDelay } from "./reconnect.js";
 
@@ -225,13 +225,8 @@ function connect() {
 }
 
 function control(text) {
-  let message;
-  try {
-    message = JSON.parse(text);
-  } catch {
-    showError(`the server sent a text message that is not JSON: ${text.slice(0, 80)}`);
-    return;
-  }
+  const message = parseControl(text, showError);
+  if (!message) return;
   switch (message.type) {
     case "room":
       state.joined = true;

@@ -5,7 +5,7 @@
 // docs/web-viewer.md has the map.
 
 import { parseDataFrame } from "./wire.js";
-import { CANVAS_SIZE, Face, errorShower } from "./face.js";
+import { CANVAS_SIZE, Face, errorShower, parseControl } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
 
 const params = new URLSearchParams(location.search);
@@ -71,13 +71,8 @@ function clearFaces() {
 }
 
 function control(text) {
-  let message;
-  try {
-    message = JSON.parse(text);
-  } catch {
-    showError(`the server sent a text message that is not JSON: ${text.slice(0, 80)}`);
-    return;
-  }
+  const message = parseControl(text, showError);
+  if (!message) return;
   switch (message.type) {
     case "room":
       state.attempts = 0;
