@@ -19,6 +19,10 @@ pub struct ServeArgs {
     /// The face folder the server's default model is (default: the embedded face).
     #[arg(long, value_name = "DIR")]
     model: Option<PathBuf>,
+    /// Another face model participants may choose (the `model` of their hello) and viewers see it
+    /// drawn with, as NAME=DIR (a face folder); repeatable. NAME joins the configuration's models.
+    #[arg(long = "face", value_name = "NAME=DIR", value_parser = parse_face)]
+    faces: Vec<(String, PathBuf)>,
     /// Record every publish session as a .fcs stream file in DIR (made if absent), flushed at
     /// least once a second; replays (POST /api/rooms/{room}/replay) read from DIR only.
     #[arg(long, value_name = "DIR")]
@@ -30,6 +34,14 @@ pub struct ServeArgs {
     /// limits (docs/protocol.md lists the fields). Command-line options override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+}
+
+fn parse_face(text: &str) -> Result<(String, PathBuf), String> {
+    let (name, dir) = text.split_once('=').ok_or_else(|| format!("expected NAME=DIR, found '{text}'"))?;
+    if !facecast_server::rooms::is_valid_name(name) {
+        return Err(format!("model name '{name}': expected 1 to 64 ASCII letters, digits, '-', '_' or '.'"));
+    }
+    Ok((name.to_owned(), PathBuf::from(dir)))
 }
 
 /// Runs the server until SIGINT or SIGTERM.
@@ -52,7 +64,19 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     // The face is loaded now, so that a bad folder stops the server before it listens; it is the
     // default model (the first of `models`), which the texture and frame viewer modes draw with.
     let face = face_arg::load_face(args.model.as_deref())?;
-    let faces = config.models.first().map_or_else(Faces::none, |name| Faces::single(name.clone(), face));
+    let mut faces = config.models.first().map_or_else(Faces::none, |name| Faces::single(name.clone(), face));
+    for (name, dir) in &args.faces {
+        if config.models.first() == Some(name) {
+            return Err(format!("--face {name}={}: '{name}' is the default model; use --model DIR", dir.display()));
+        }
+        faces.insert(name.clone(), face_arg::load_face(Some(dir)).map_err(|e| format!("--face {name}: {e}"))?);
+        if !config.models.contains(name) {
+            config.models.push(name.clone());
+        }
+    }
+    for name in config.models.iter().filter(|n| faces.get(n).is_none()) {
+        eprintln!("warning: model '{name}' has no face (--face {name}=DIR): its streams relay, but are not drawn");
+    }
     let face_label = match &args.model {
         Some(dir) => dir.display().to_string(),
         None => face_arg::embedded_label(),
@@ -70,6 +94,10 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
         }
         if let Some(token) = server.demo_token() {
             outln!("room 'demo' is open; its join token is {}", token.expose());
+            outln!(
+                "watch it at http://{addr}/rooms/demo, join it at http://{addr}/studio?room=demo&token={}",
+                token.expose()
+            );
         }
         server.run(stop_signal()).await.map_err(|e| format!("http://{addr}/: {e}"))?;
         outln!("facecast stopped");
