@@ -12,8 +12,8 @@ mod common;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 
-use common::TestServer;
-use common::browser::{Child, Driver, artifacts, chromium_or_skip, repo};
+use common::browser::{Driver, artifacts, chromium_or_skip, repo};
+use common::{Child, TestServer};
 use facecast_server::{Config, Faces, Server};
 use fap_codec::text::{ParseOptions, parse};
 use peri_engine::Face;

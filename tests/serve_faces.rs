@@ -10,20 +10,10 @@ use facecast_client::http::{create_room, request};
 use fap_codec::FrameRate;
 
 mod common;
-use common::within;
+use common::{Child, within};
 
 fn facecast() -> Command {
     Command::new(env!("CARGO_BIN_EXE_facecast"))
-}
-
-/// Kills the server when dropped.
-struct Child(std::process::Child);
-
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -18,7 +18,7 @@ use fap_codec::{FapFrame, FrameRate};
 use tokio::sync::oneshot;
 
 mod common;
-use common::{TestServer, within};
+use common::{Child, TestServer, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
 
@@ -185,16 +185,6 @@ async fn graceful_shutdown_writes_the_whole_recording() {
     assert_eq!(decode_file(&std::fs::read(&files[0]).unwrap()).unwrap().frames, sent);
     drop(ada);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Kills the child on drop, so a failing test leaves no server behind.
-struct Child(std::process::Child);
-
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 /// `facecast serve --record-dir` killed with SIGKILL after publishing for more than a second: the

@@ -36,16 +36,6 @@ pub fn artifacts(name: &str) -> PathBuf {
     dir
 }
 
-/// Kills the child when dropped (a failed assertion must not leave a publisher running).
-pub struct Child(pub std::process::Child);
-
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// A running driver script.
 pub struct Driver {
     child: std::process::Child,
