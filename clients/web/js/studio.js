@@ -279,7 +279,9 @@ function clearFaces() {
 function publish(now) {
   if (!state.joined || state.socket?.readyState !== WebSocket.OPEN) return;
   if (!state.changed && now - state.lastSent < IDLE_MS) return;
-  const number = Math.max(state.lastNumber + 1, Math.floor((now - state.startedAt) / FRAME_MS));
+  // One frame per 40 ms slot of the clock at most: a change within the slot waits for the next.
+  const number = Math.floor((now - state.startedAt) / FRAME_MS);
+  if (number <= state.lastNumber) return;
   const frame = { ...state.frame, number, mask: state.frame.mask.slice(), values: state.frame.values.slice() };
   let text = frameLines(frame);
   if (!state.sentHeader) {
