@@ -462,6 +462,9 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     let url = first.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
     let token_line = lines.next().unwrap().unwrap();
     let token = token_line.rsplit(' ').next().unwrap().to_owned();
+    // The pages to open: the demo room's viewer, and the studio already holding the token.
+    let pages = lines.next().unwrap().unwrap();
+    assert_eq!(pages, format!("watch it at {url}/rooms/demo, join it at {url}/studio?room=demo&token={token}"));
     // The demo's built-in participants are there and moving; view needs --stream among three.
     let ben = facecast()
         .args(["view", "--url", &url, "--room", "demo", "--stream", "ben", "--frames", "3"])
