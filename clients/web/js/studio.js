@@ -32,7 +32,8 @@ const state = {
   table: null, // GET /api/faps
   frame: emptyFrame(), // what the page shows and publishes (numbers set when published)
   sliders: new Map(), // FAP number → range input
-  changed: true,
+  changed: true, // the frame differs from the last one published
+  redraw: true, // the own face needs drawing (the frame, the camera or the PERIs toggle moved)
   model: null,
   renderer: null,
   positions: null,
@@ -99,6 +100,12 @@ function slider(fap) {
   return row;
 }
 
+/** The controls moved: the frame is published at the next slot and drawn at the next paint. */
+function frameChanged() {
+  state.changed = true;
+  state.redraw = true;
+}
+
 /** Sets FAP `n` (3..68) to `v`: in the mask while it is not 0. */
 function setFap(n, v) {
   const s = state.sliders.get(n);
@@ -108,7 +115,7 @@ function setFap(n, v) {
   s.value.textContent = String(value);
   state.frame.values[n] = value;
   state.frame.mask[n] = value !== 0 ? 1 : 0;
-  state.changed = true;
+  frameChanged();
 }
 
 /** FAP2: expression `select` (0..6) at `intensity` (0..63); neutral or 0 leaves the mask. */
@@ -118,7 +125,7 @@ function setExpression(select, intensity) {
   ui.expressionValue.textContent = String(intensity);
   state.frame.expression = { select1: select, intensity1: intensity, select2: 0, intensity2: 0, init_face: false, def: false };
   state.frame.mask[2] = select !== 0 && intensity > 0 ? 1 : 0;
-  state.changed = true;
+  frameChanged();
 }
 
 /** FAP1: viseme `select` (0..14) at `blend` (0..63, all of it on the viseme at 63). */
@@ -128,7 +135,7 @@ function setViseme(select, blend) {
   ui.visemeValue.textContent = String(blend);
   state.frame.viseme = { select1: select, select2: 0, blend, def: false };
   state.frame.mask[1] = select !== 0 && blend > 0 ? 1 : 0;
-  state.changed = true;
+  frameChanged();
 }
 
 function resetAll() {
@@ -144,7 +151,7 @@ ui.visemeBlend.addEventListener("input", () => setViseme(Number(ui.viseme.value)
 ui.reset.addEventListener("click", resetAll);
 ui.peris.addEventListener("change", () => {
   state.view.peris = ui.peris.checked;
-  state.changed = true;
+  state.redraw = true;
   for (const f of state.faces.values()) f.dirty = true;
 });
 
@@ -303,7 +310,7 @@ async function loadOwnFace() {
   try {
     state.model = await loadModel("default");
     state.renderer = new FaceRenderer(ui.canvas, state.model);
-    state.renderer.orbit = new Orbit(ui.canvas, () => (state.changed = true));
+    state.renderer.orbit = new Orbit(ui.canvas, () => (state.redraw = true));
     state.positions = new Float32Array(state.model.mesh.rest.length);
     state.redraw = true;
   } catch (e) {
@@ -319,13 +326,10 @@ function drawOwn() {
   state.renderer.draw(periExponents(state.model.peris, animated), { peris: state.view.peris });
 }
 
-let lastDrawn = null;
 function animate(now) {
-  const key = state.changed || state.redraw;
   publish(now);
-  if (key || lastDrawn === null) {
+  if (state.redraw && state.renderer) {
     drawOwn();
-    lastDrawn = now;
     state.redraw = false;
   }
   ui.overlay.textContent = state.joined
