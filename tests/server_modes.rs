@@ -102,8 +102,19 @@ impl RawViewer {
         viewer
     }
 
+    /// The next message that is not a ping or pong. The server pings every 15 s, within
+    /// `common::PATIENCE`: counting pings as messages would let a wait for an image that never comes
+    /// run forever.
     async fn next(&mut self) -> Message {
-        within("a message", self.ws.next()).await.expect("the socket is open").unwrap()
+        within("a message", async {
+            loop {
+                match self.ws.next().await.expect("the socket is open").unwrap() {
+                    Message::Ping(_) | Message::Pong(_) => {}
+                    other => return other,
+                }
+            }
+        })
+        .await
     }
 
     /// The next image, counting the packets and skipping control messages on the way.
@@ -158,11 +169,13 @@ fn smile(n: u32, step: i32) -> FapFrame {
     f
 }
 
-/// Frame `n` of a frown growing with `step` (brows down and together: the glabella PERI shows).
+/// Frame `n` of a frown growing with `step` 1..=5 (brows down and together: the glabella PERI
+/// shows). Step 5 reaches the glabella's Fmax (80), so every step is a new strength and a new
+/// patch: a frame past Fmax would change nothing, and a wait for its patch would never end.
 fn frown(n: u32, step: i32) -> FapFrame {
     let mut f = neutral(n);
     for (fap, v) in [(31, -80), (32, -80), (37, 80), (38, 80)] {
-        f.set(fap, v * step / 4);
+        f.set(fap, v * step / 5);
     }
     f
 }

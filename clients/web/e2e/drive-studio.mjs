@@ -39,7 +39,8 @@ await drive(chromium, 1400, 1000, async (page, result) => {
   result.others = await waitFor(page, "the peer's face", `(o => o.some(f => f.name === ${JSON.stringify(peer)} && f.frame !== null) && o)(facecastStudio.others())`);
   result.ownPixels = await page.evaluate(`${COUNT}(facecastStudio.pixels())`);
   await page.evaluate("facecastStudio.record(true)");
-  await sleep(300);
+  // The recording's first frame is the face before the change.
+  await waitFor(page, "the recording's first frame", "facecastStudio.recording() >= 1");
   result.slid = [];
   for (const n of [31, 32, 33, 34, 35, 36]) result.slid.push(await page.evaluate(slide(n, Number(brows))));
   result.picked = await page.evaluate(pick("expression", 1, "expression-intensity", 40));

@@ -157,8 +157,10 @@ ui.peris.addEventListener("change", () => {
 
 // ---- recording ----
 
+/** A recording starts with the face as it is: the current frame goes out at the next slot. */
 function startRecording() {
   state.recording = [];
+  state.changed = true;
   ui.record.textContent = "stop";
   ui.download.disabled = true;
 }
@@ -369,8 +371,9 @@ start();
 /**
  * For tests only (tests/browser_studio.rs drives it through the DevTools protocol); not an API.
  * `setFap(n, v)`, `setExpression`, `setViseme` move the controls as a person would; `frame()`
- * is what the page shows; `published()` how many frames it sent; `record(on)` and
- * `recordedText()` the .fap file the download button gives; `others()` the other faces.
+ * is what the page shows; `published()` how many frames it sent; `record(on)`, `recording()`
+ * (its frames so far, or null) and `recordedText()` the .fap file the download button gives;
+ * `others()` the other faces.
  */
 window.facecastStudio = {
   get ready() {
@@ -384,6 +387,7 @@ window.facecastStudio = {
   frame: () => ({ mask: [...state.frame.mask], values: [...state.frame.values], number: state.lastNumber }),
   published: () => state.published,
   record: (on) => (on ? startRecording() : stopRecording()),
+  recording: () => state.recording?.length ?? null,
   recordedText,
   others: () => [...state.faces.values()].map((f) => ({ stream: f.stream, name: f.name, frame: f.frame?.number ?? null })),
   pixels: () => {
