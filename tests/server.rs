@@ -61,15 +61,19 @@ impl EventSource for ParticipantClient {
 
 /// Collects `count` frames of `stream`, failing on anything unexpected but joins and leaves.
 async fn frames_of(source: &mut (impl EventSource + ?Sized), stream: u32, count: usize) -> Vec<FapFrame> {
-    let mut out = Vec::new();
-    while out.len() < count {
-        match next(source).await {
-            Event::Frame { stream: s, frame, .. } if s == stream => out.push(frame),
-            Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
-            other => panic!("expected frames of stream {stream}, found {other:?}"),
+    // Bounded as a whole: other streams' frames must not keep the wait alive.
+    within(&format!("{count} frames of stream {stream}"), async {
+        let mut out = Vec::new();
+        while out.len() < count {
+            match next(source).await {
+                Event::Frame { stream: s, frame, .. } if s == stream => out.push(frame),
+                Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
+                other => panic!("expected frames of stream {stream}, found {other:?}"),
+            }
         }
-    }
-    out
+        out
+    })
+    .await
 }
 
 fn own_stream(client: &ParticipantClient) -> u32 {

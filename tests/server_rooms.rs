@@ -28,14 +28,18 @@ async fn server(limits: Limits, record_dir: Option<&Path>) -> TestServer {
     TestServer::run(Server::bind(config).await.unwrap())
 }
 
-/// The next event that is not a frame.
+/// The next event that is not a frame, within `PATIENCE` however many frames come meanwhile (a
+/// looping replay's frames would otherwise keep a wait for a control event alive for ever).
 async fn next_control(events: &mut (impl NextEvent + Send)) -> Event {
-    loop {
-        match within("an event", events.next()).await.expect("the socket is open") {
-            Event::Frame { .. } => {}
-            other => return other,
+    within("an event that is not a frame", async {
+        loop {
+            match events.next().await.expect("the socket is open") {
+                Event::Frame { .. } => {}
+                other => return other,
+            }
         }
-    }
+    })
+    .await
 }
 
 trait NextEvent {
