@@ -117,8 +117,8 @@ impl StreamRenderer {
                 let options = DrawOptions { size: (size, size), ..DrawOptions::default() };
                 let drawn = self.player.draw(frame, &options);
                 let rect = Rect::new(0, 0, drawn.width(), drawn.height());
-                let rgb = crop_rgb(&drawn, rect);
-                let bytes = self.image(ImageKind::Frame, frame.number, rect, &rgb)?;
+                // The whole frame: its pixels are already RGB rows, top to bottom.
+                let bytes = self.image(ImageKind::Frame, frame.number, rect, drawn.pixels().as_flattened())?;
                 Ok(vec![Rendered { bytes, key: true }])
             }
             RenderMode::Texture => {

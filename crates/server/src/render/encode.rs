@@ -84,9 +84,7 @@ pub fn crop_rgb(texture: &Texture, rect: Rect) -> Vec<u8> {
     let pixels = texture.pixels();
     for y in rect.y..rect.y + rect.height {
         let start = y as usize * width + rect.x as usize;
-        for p in &pixels[start..start + rect.width as usize] {
-            out.extend_from_slice(p);
-        }
+        out.extend_from_slice(pixels[start..start + rect.width as usize].as_flattened());
     }
     out
 }
