@@ -10,7 +10,8 @@ import { StreamStats } from "./stats.js";
 
 /**
  * A page's way of showing errors: `show(message, face)` logs the message, keeps it in `kept` (the
- * test hooks read it) and shows it on `face` when given, else in `box` (the last five).
+ * test hooks read it) and shows it on `face` when given, else in `box` (the last five), returning
+ * the line it added there so that a passing condition can take it away.
  */
 export function errorShower(box, kept) {
   return (message, face = null) => {
@@ -19,13 +20,14 @@ export function errorShower(box, kept) {
     if (face) {
       face.error.textContent = message;
       face.error.hidden = false;
-      return;
+      return null;
     }
     const line = document.createElement("div");
     line.textContent = message;
     box.append(line);
     box.hidden = false;
     while (box.childElementCount > 5) box.firstElementChild.remove();
+    return line;
   };
 }
 

@@ -34,6 +34,7 @@ const state = {
   ready: false,
   everReady: false,
   errors: [],
+  notice: null, // the line saying why the connection was lost: it goes when the room is back
 };
 
 /** Shows an error on the page (and keeps it for the test hook); `face` scopes it to one face. */
@@ -70,6 +71,13 @@ function clearFaces() {
   for (const id of [...state.faces.keys()]) removeFace(id);
 }
 
+/** Takes the connection-lost line off the page (it stays in the test hook's `errors()`). */
+function dismissNotice() {
+  state.notice?.remove();
+  state.notice = null;
+  if (ui.errors.childElementCount === 0) ui.errors.hidden = true;
+}
+
 function control(text) {
   const message = parseControl(text, showError);
   if (!message) return;
@@ -77,6 +85,7 @@ function control(text) {
     case "room":
       state.attempts = 0;
       state.ready = state.everReady = true;
+      dismissNotice();
       clearFaces();
       message.streams.forEach(addFace);
       setStatus(`room ${message.room}: ${message.streams.length} face(s), ${message.viewers} viewer(s), ${state.mode} mode`);
@@ -131,7 +140,10 @@ function connect() {
     state.attempts += 1;
     const why = e.reason ? `: ${e.reason}` : e.code === 1006 ? " (the connection failed)" : ` (code ${e.code})`;
     setStatus(`disconnected${why}; reconnecting in ${(delay / 1000).toFixed(1)} s (attempt ${state.attempts})`);
-    if (e.reason) showError(`the server closed the connection: ${e.reason}`);
+    if (e.reason) {
+      dismissNotice();
+      state.notice = showError(`the server closed the connection: ${e.reason}`);
+    }
     else if (!state.everReady && state.attempts === 1) explainRefusal();
     setTimeout(connect, delay);
   };
