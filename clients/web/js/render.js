@@ -2,6 +2,10 @@
 // composed per fragment by equations (4) and (5) of peri-method.md (B′ = B · R_front^a_front ·
 // R_side^a_side, products where PERIs overlap), Lambert light plus ambient per vertex as the
 // engine's renderer has it, and an orbit camera (drag to turn, wheel to come closer).
+//
+// A page has one WebGL2 context, on a canvas of its own, and every face draws with it, then copies
+// its image onto its own canvas (a 2D one). A browser keeps only so many contexts alive (Chromium
+// 16, dropping the oldest), so a context per face would lose faces in a large room.
 
 const MAX_PERIS = 16;
 
@@ -53,6 +57,38 @@ void main() {
 
 /** WebGL2 is missing or failed: the caller falls back to server-drawn frames. */
 export class RenderUnavailable extends Error {}
+
+/** The page's context: `{canvas, gl, program, uniform(name), last}`, made on first use. */
+let shared = null;
+
+function sharedContext() {
+  if (shared) return shared;
+  const canvas = document.createElement("canvas");
+  const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
+  if (!gl) throw new RenderUnavailable("this browser has no WebGL2");
+  const program = gl.createProgram();
+  gl.attachShader(program, compile(gl, gl.VERTEX_SHADER, VERTEX));
+  gl.attachShader(program, compile(gl, gl.FRAGMENT_SHADER, FRAGMENT));
+  gl.linkProgram(program);
+  if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new RenderUnavailable(`program: ${gl.getProgramInfoLog(program)}`);
+  const locations = new Map();
+  const uniform = (name) => {
+    if (!locations.has(name)) locations.set(name, gl.getUniformLocation(program, name));
+    return locations.get(name);
+  };
+  shared = { canvas, gl, program, uniform, last: null };
+  return shared;
+}
+
+/** Whether faces can be drawn here: WebGL2, and the shaders build. */
+export function webgl2Available() {
+  try {
+    sharedContext();
+    return true;
+  } catch {
+    return false;
+  }
+}
 
 function compile(gl, type, source) {
   const shader = gl.createShader(type);
@@ -174,22 +210,21 @@ export class Orbit {
   }
 }
 
-/** One face on one canvas. */
+/** One face drawn onto one canvas, with the page's context (its buffers and textures there). */
 export class FaceRenderer {
   constructor(canvas, model) {
-    const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
-    if (!gl) throw new RenderUnavailable("this browser has no WebGL2");
+    const context = sharedContext();
     if (model.peris.length > MAX_PERIS) throw new Error(`model ${model.name}: ${model.peris.length} PERIs, at most ${MAX_PERIS} drawn`);
+    const target = canvas.getContext("2d");
+    if (!target) throw new Error("the face's canvas gives no 2D context");
+    const { gl, program } = context;
+    this.context = context;
     this.gl = gl;
+    this.target = target;
     this.canvas = canvas;
     this.model = model;
-    const program = gl.createProgram();
-    gl.attachShader(program, compile(gl, gl.VERTEX_SHADER, VERTEX));
-    gl.attachShader(program, compile(gl, gl.FRAGMENT_SHADER, FRAGMENT));
-    gl.linkProgram(program);
-    if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new RenderUnavailable(`program: ${gl.getProgramInfoLog(program)}`);
     this.program = program;
-    this.uniform = (name) => gl.getUniformLocation(program, name);
+    this.uniform = context.uniform;
     const { mesh } = model;
     const vertices = mesh.vertexPosition.length;
     this.vertexPositions = new Float32Array(3 * vertices);
@@ -208,14 +243,16 @@ export class FaceRenderer {
     };
     this.positionBuffer = buffer("position", this.vertexPositions, 3, gl.DYNAMIC_DRAW);
     this.normalBuffer = buffer("normal", this.vertexNormals, 3, gl.DYNAMIC_DRAW);
-    buffer("uv", mesh.uv, 2, gl.STATIC_DRAW);
+    this.uvBuffer = buffer("uv", mesh.uv, 2, gl.STATIC_DRAW);
     const index = gl.createBuffer();
+    this.indexBuffer = index;
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, index);
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, mesh.triangles, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
 
     this.base = gl.createTexture();
     gl.bindTexture(gl.TEXTURE_2D, this.base);
+    gl.pixelStorei(gl.UNPACK_ALIGNMENT, 4);
     gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
@@ -266,9 +303,13 @@ export class FaceRenderer {
    */
   draw(exponents, { peris: periOn = true, split = false } = {}) {
     const gl = this.gl;
-    const canvas = this.canvas;
-    const w = canvas.width;
-    const h = canvas.height;
+    const w = this.canvas.width;
+    const h = this.canvas.height;
+    const drawn = this.context.canvas;
+    if (drawn.width !== w || drawn.height !== h) {
+      drawn.width = w;
+      drawn.height = h;
+    }
     gl.viewport(0, 0, w, h);
     gl.clearColor(40 / 255, 44 / 255, 52 / 255, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
@@ -302,6 +343,8 @@ export class FaceRenderer {
       gl.drawElements(gl.TRIANGLES, this.model.mesh.triangles.length, gl.UNSIGNED_INT, 0);
     }
     gl.bindVertexArray(null);
+    this.target.drawImage(drawn, 0, 0);
+    this.context.last = this;
   }
 
   viewProjection(aspect) {
@@ -318,23 +361,23 @@ export class FaceRenderer {
     return new Float32Array(multiply(perspective(vfov, aspect, d * 0.05, d * 10), lookAt(eye, centre)));
   }
 
-  /** The canvas's pixels as RGBA rows, bottom row first (for tests). */
+  /** The pixels of this face's last `draw()` as RGBA rows, bottom row first (for tests): call it
+   * right after drawing, before another face draws. */
   readPixels() {
+    if (this.context.last !== this) throw new Error("readPixels: another face drew last; draw this one first");
     const gl = this.gl;
     const out = new Uint8Array(this.canvas.width * this.canvas.height * 4);
     gl.readPixels(0, 0, this.canvas.width, this.canvas.height, gl.RGBA, gl.UNSIGNED_BYTE, out);
     return out;
   }
 
-  /** Frees the GPU objects. */
+  /** Frees this face's buffers and textures (the page's context and program stay). */
   dispose() {
     const gl = this.gl;
     gl.deleteTexture(this.base);
     gl.deleteTexture(this.ratios);
-    gl.deleteBuffer(this.positionBuffer);
-    gl.deleteBuffer(this.normalBuffer);
+    for (const b of [this.positionBuffer, this.normalBuffer, this.uvBuffer, this.indexBuffer]) gl.deleteBuffer(b);
     gl.deleteVertexArray(this.vao);
-    gl.deleteProgram(this.program);
-    gl.getExtension("WEBGL_lose_context")?.loseContext();
+    if (this.context.last === this) this.context.last = null;
   }
 }

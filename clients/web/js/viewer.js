@@ -7,6 +7,7 @@
 import { parseDataFrame } from "./wire.js";
 import { CANVAS_SIZE, Face, errorShower, parseControl } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
+import { webgl2Available } from "./render.js";
 
 const params = new URLSearchParams(location.search);
 const room = decodeURIComponent(location.pathname.replace(/^\/rooms\//, "").replace(/\/$/, ""));
@@ -14,14 +15,6 @@ const token = params.get("token");
 
 const $ = (id) => document.getElementById(id);
 const ui = { grid: $("grid"), status: $("status"), errors: $("errors"), peris: $("peris"), split: $("split"), mode: $("mode") };
-
-function webgl2Available() {
-  try {
-    return !!document.createElement("canvas").getContext("webgl2");
-  } catch {
-    return false;
-  }
-}
 
 const state = {
   mode: params.get("mode") === "frame" || !webgl2Available() ? "frame" : "fap",
@@ -170,7 +163,7 @@ function switchMode(mode) {
   if (state.mode === mode) return;
   state.mode = mode;
   ui.mode.textContent = mode;
-  // A canvas that had a WebGL context cannot give a 2D one: the faces are made again.
+  // The faces are made again, in the new mode, from the room message of a new socket.
   state.socket?.close();
 }
 
