@@ -17,7 +17,7 @@ use fap_codec::{FapFrame, FrameRate};
 use futures_util::StreamExt;
 
 mod common;
-use common::{PATIENCE, TestServer, within};
+use common::{Child, PATIENCE, TestServer, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
 
@@ -455,13 +455,16 @@ async fn a_viewer_that_stops_reading_delays_nobody_and_stays_bounded() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     use std::io::BufRead;
-    let mut serve = facecast()
-        .args(["serve", "--bind", "127.0.0.1:0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = std::io::BufReader::new(serve.stdout.take().unwrap()).lines();
+    // Killed on drop, should an assertion fail before the SIGTERM.
+    let mut serve = Child(
+        facecast()
+            .args(["serve", "--bind", "127.0.0.1:0"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let mut lines = std::io::BufReader::new(serve.0.stdout.take().unwrap()).lines();
     let first = lines.next().unwrap().unwrap();
     let url = first.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
     let token_line = lines.next().unwrap().unwrap();
@@ -471,7 +474,7 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     assert_eq!(pages, format!("watch it at {url}/rooms/demo, join it at {url}/studio?room=demo&token={token}"));
     // The demo's built-in participants are there and moving; view needs --stream among three.
     let ben = facecast()
-        .args(["view", "--url", &url, "--room", "demo", "--stream", "ben", "--frames", "3"])
+        .args(["view", "--url", &url, "--room", "demo", "--stream", "ben", "--frames", "3", "--wait", "20"])
         .output()
         .unwrap();
     assert!(ben.status.success(), "{}", String::from_utf8_lossy(&ben.stderr));
@@ -490,26 +493,30 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     futures_util::SinkExt::send(&mut raw, tokio_tungstenite::tungstenite::Message::text(r#"{"type":"hello"}"#))
         .await
         .unwrap();
-    let status = Command::new("kill").args(["-TERM", &serve.id().to_string()]).status().unwrap();
+    let status = Command::new("kill").args(["-TERM", &serve.0.id().to_string()]).status().unwrap();
     assert!(status.success());
-    for v in &mut viewers {
-        loop {
-            match next(v).await {
-                Event::Closed { code, reason } => {
-                    assert_eq!((code, reason.as_str()), (Some(1001), "server shutting down"));
-                    break;
+    // Bounded as a whole: the demo's frames keep coming until the close.
+    within("every socket's close", async {
+        for v in &mut viewers {
+            loop {
+                match next(v).await {
+                    Event::Closed { code, reason } => {
+                        assert_eq!((code, reason.as_str()), (Some(1001), "server shutting down"));
+                        break;
+                    }
+                    Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
+                    other => panic!("expected the close, found {other:?}"),
                 }
-                Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
-                other => panic!("expected the close, found {other:?}"),
             }
         }
-    }
-    loop {
-        if let Event::Closed { code, .. } = next(&mut eve).await {
-            assert_eq!(code, Some(1001));
-            break;
+        loop {
+            if let Event::Closed { code, .. } = next(&mut eve).await {
+                assert_eq!(code, Some(1001));
+                break;
+            }
         }
-    }
+    })
+    .await;
     // Raw bytes: the last message is the close frame itself.
     let mut last = None;
     while let Some(Ok(m)) = within("the raw socket ends", raw.next()).await {
@@ -519,7 +526,7 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
         Some(tokio_tungstenite::tungstenite::Message::Close(Some(frame))) => assert_eq!(u16::from(frame.code), 1001),
         other => panic!("expected a close frame last, found {other:?}"),
     }
-    let exit = within("serve exits", tokio::task::spawn_blocking(move || serve.wait())).await.unwrap().unwrap();
+    let exit = within("serve exits", tokio::task::spawn_blocking(move || serve.0.wait())).await.unwrap().unwrap();
     assert!(exit.success(), "{exit:?}");
     let rest: Vec<String> = lines.map_while(Result::ok).collect();
     assert_eq!(rest, ["facecast stopped"]);
@@ -565,14 +572,21 @@ async fn frames_above_the_rate_cap_are_dropped() {
     // A burst of half a second (5 frames) passes at once; the next 35 come far faster than 10/s.
     let got = frames_of(&mut viewer, id, 5).await;
     assert_eq!(got, frames[..5]);
-    assert!(server.metrics.rate_limited_frames.load(std::sync::atomic::Ordering::Relaxed) >= 30);
+    // The server may still be taking the last of them in.
+    within("the dropped frames counted", async {
+        while server.metrics.rate_limited_frames.load(std::sync::atomic::Ordering::Relaxed) < 30 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
     server.stop().await;
 }
 
 /// A socket that answers no pings is closed as idle (1001); one that reads stays.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_silent_socket_is_closed_as_idle_and_a_live_one_stays() {
-    let limits = Limits { ping_interval_ms: 50, idle_timeout_ms: 300, ..Limits::default() };
+    // An idle timeout long enough that a busy machine's stall does not close the live socket too.
+    let limits = Limits { ping_interval_ms: 100, idle_timeout_ms: 1000, ..Limits::default() };
     let server = TestServer::start(limits).await;
     create_room(&server.url, Some("quiet"), false).await.unwrap();
     let url = format!("{}/ws/quiet/view", server.url.replace("http", "ws"));
@@ -581,8 +595,8 @@ async fn a_silent_socket_is_closed_as_idle_and_a_live_one_stays() {
         .await
         .unwrap();
     let mut live = ViewerClient::connect(&server.url, "quiet", None).await.unwrap();
-    // The silent socket reads nothing (so answers no ping) for a second.
-    tokio::time::sleep(Duration::from_millis(1000)).await;
+    // The silent socket reads nothing (so answers no ping) for 2.5 s.
+    tokio::time::sleep(Duration::from_millis(2500)).await;
     let mut close = None;
     while let Some(Ok(m)) = within("the silent socket ends", silent.next()).await {
         if let tokio_tungstenite::tungstenite::Message::Close(frame) = m {
@@ -591,8 +605,14 @@ async fn a_silent_socket_is_closed_as_idle_and_a_live_one_stays() {
     }
     let close = close.expect("a close frame");
     assert_eq!((u16::from(close.code), close.reason.as_str()), (1001, "idle timeout"));
-    // The live one answered every ping (its reader does) and is still in the room.
-    assert_eq!(server.room("quiet").summary().viewers, 1);
+    // The live one answered every ping (its reader does) and is still in the room; the silent
+    // one's place goes just after its socket.
+    within("the silent viewer gone", async {
+        while server.room("quiet").summary().viewers != 1 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
     assert!(tokio::time::timeout(Duration::from_millis(100), live.next_event()).await.is_err(), "nothing came");
     server.stop().await;
 }

@@ -74,19 +74,23 @@ async fn frames_named(viewer: &mut ViewerClient, name: &str, count: usize) -> Ve
         Event::Room { streams, .. } => streams.iter().find(|s| s.name == name).map(|s| s.stream),
         _ => None,
     };
-    let mut out = Vec::new();
-    while out.len() < count {
-        match within("a frame", viewer.next_event()).await.expect("events until the frames came") {
-            Event::Room { streams, .. } => {
-                stream = streams.iter().find(|s| s.name == name).map(|s| s.stream).or(stream);
+    // Bounded as a whole: other streams' frames must not keep the wait alive.
+    within(&format!("{count} frames of {name}"), async {
+        let mut out = Vec::new();
+        while out.len() < count {
+            match viewer.next_event().await.expect("events until the frames came") {
+                Event::Room { streams, .. } => {
+                    stream = streams.iter().find(|s| s.name == name).map(|s| s.stream).or(stream);
+                }
+                Event::Joined(info) if info.name == name => stream = Some(info.stream),
+                Event::Frame { stream: s, frame, .. } if Some(s) == stream => out.push(frame),
+                Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
+                other => panic!("expected frames of {name}, found {other:?}"),
             }
-            Event::Joined(info) if info.name == name => stream = Some(info.stream),
-            Event::Frame { stream: s, frame, .. } if Some(s) == stream => out.push(frame),
-            Event::Frame { .. } | Event::Joined(_) | Event::Left { .. } => {}
-            other => panic!("expected frames of {name}, found {other:?}"),
         }
-    }
-    out
+        out
+    })
+    .await
 }
 
 /// A session recorded by the server is the stream that was sent: the file begins with a key

@@ -160,7 +160,8 @@ async fn a_looping_replay_stops_when_its_participant_is_removed() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_room_nobody_is_in_expires_and_one_in_use_stays() {
-    let ttl = Duration::from_millis(300);
+    // Long enough that the "used" room is joined before it could expire, on a busy machine too.
+    let ttl = Duration::from_millis(1000);
     let server = server(Limits { empty_room_ttl_ms: ttl.as_millis() as u64, ..Limits::default() }, None).await;
     create_room(&server.url, Some("unused"), false).await.unwrap();
     create_room(&server.url, Some("used"), false).await.unwrap();

@@ -36,10 +36,20 @@ pub fn artifacts(name: &str) -> PathBuf {
     dir
 }
 
-/// A running driver script.
+/// A running driver script; killed on drop unless its result was taken, so that a failing test
+/// leaves no node or Chromium behind.
 pub struct Driver {
-    child: std::process::Child,
+    child: Option<std::process::Child>,
     lines: mpsc::Receiver<String>,
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 impl Driver {
@@ -62,7 +72,7 @@ impl Driver {
                 }
             }
         });
-        Driver { child, lines }
+        Driver { child: Some(child), lines }
     }
 
     /// The next line it prints (a blocking wait: call it from `block_in_place`).
@@ -73,12 +83,13 @@ impl Driver {
     /// Answers on its stdin.
     pub fn answer(&mut self, text: &str) {
         use std::io::Write;
-        self.child.stdin.take().expect("answered once").write_all(text.as_bytes()).unwrap();
+        let child = self.child.as_mut().expect("running");
+        child.stdin.take().expect("answered once").write_all(text.as_bytes()).unwrap();
     }
 
     /// Waits for it to end; `line` is its result, which must be JSON without a `failure`.
-    pub fn result(self, line: &str) -> serde_json::Value {
-        let output = self.child.wait_with_output().unwrap();
+    pub fn result(mut self, line: &str) -> serde_json::Value {
+        let output = self.child.take().expect("running").wait_with_output().unwrap();
         let stderr = String::from_utf8_lossy(&output.stderr);
         let result: serde_json::Value = serde_json::from_str(line.trim())
             .unwrap_or_else(|e| panic!("the driver's output is not JSON ({e}):\n{line}\n{stderr}"));

@@ -5,7 +5,7 @@ use std::time::Duration;
 use fap_codec::{FapFrame, FrameRate};
 use tokio::time::Instant;
 
-use crate::{ClientError, Event, Image, ParticipantClient, StreamInfo, ViewMode, ViewerClient};
+use crate::{ClientError, Event, Image, ImageKind, ParticipantClient, StreamInfo, ViewMode, ViewerClient};
 
 /// How to publish.
 #[derive(Clone, Debug)]
@@ -100,7 +100,8 @@ pub struct ViewOptions {
     pub frames: Option<usize>,
     /// Give up waiting after this long with nothing to collect.
     pub timeout: Option<Duration>,
-    /// The mode to watch in (`fap` by default). In `frame` mode `frames` counts images.
+    /// The mode to watch in (`fap` by default). In `frame` mode `frames` counts images; in
+    /// `texture` mode frames, and the view goes on until the first key image has come too.
     pub mode: ViewMode,
 }
 
@@ -136,14 +137,18 @@ fn pick(streams: &[StreamInfo], wanted: Option<&str>, room: &str) -> Result<Opti
 pub async fn view(url: &str, room: &str, options: &ViewOptions) -> Result<Viewed, ClientError> {
     let mut viewer = ViewerClient::connect_with(url, room, options.token.as_deref(), &options.mode).await?;
     let counts_images = options.mode.mode.as_deref() == Some("frame");
+    // A texture viewer's frames are of use with the texture they modulate: it also waits for the
+    // first key image (the whole texture), which a renderer may send after a few frames.
+    let needs_key = options.mode.mode.as_deref() == Some("texture");
     let Event::Room { streams, .. } = &viewer.joined else { unreachable!("connect returns the room event") };
     let mut chosen = pick(streams, options.stream.as_deref(), room)?;
     let mut viewed =
         Viewed { name: String::new(), fps: FrameRate::per_second(25), frames: Vec::new(), images: Vec::new() };
     let collected = |v: &Viewed| if counts_images { v.images.len() } else { v.frames.len() };
+    let has_key = |v: &Viewed| v.images.iter().any(|i| i.kind == ImageKind::TextureKey);
     let wait = options.timeout.unwrap_or(Duration::MAX);
     loop {
-        if options.frames.is_some_and(|n| collected(&viewed) >= n) {
+        if options.frames.is_some_and(|n| collected(&viewed) >= n) && (!needs_key || has_key(&viewed)) {
             break;
         }
         let event = match tokio::time::timeout(wait, viewer.next_event()).await {

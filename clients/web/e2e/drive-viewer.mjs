@@ -92,7 +92,11 @@ await drive(chromium, 1280, 900, async (page, result) => {
   // The publisher leaves: the driver says LEAVE, the test stops it and answers; the face goes.
   if (leave === "leave") {
     process.stdout.write("LEAVE\n");
-    await new Promise((resolve) => process.stdin.once("data", resolve));
+    // The answer, or the end of stdin (the test is gone): either way, go on and finish.
+    await new Promise((resolve) => {
+      process.stdin.once("data", resolve);
+      process.stdin.once("end", resolve);
+    });
     const left = Date.now();
     await waitFor(page, "the face to leave", "facecastTest.streams().length === 0", 20000);
     result.leftAfterMs = Date.now() - left;

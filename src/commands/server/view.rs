@@ -36,7 +36,8 @@ pub struct ViewArgs {
     /// texture and frame modes: the image format.
     #[arg(long, value_enum)]
     format: Option<FormatArg>,
-    /// Stop after this many frames (frame mode: images; default: when the participant leaves).
+    /// Stop after this many frames (frame mode: images; texture mode: frames, and not before the
+    /// whole texture came; default: when the participant leaves).
     #[arg(long, value_name = "N")]
     frames: Option<usize>,
     /// Write the frames here (.fap, .fba or .fcs, by extension) instead of listing them. In the
