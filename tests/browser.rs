@@ -77,6 +77,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         "noRoomError",
         "leftAfterMs",
         "reconnectedAfterMs",
+        "afterContextLoss",
         "orbitDiff",
     ] {
         println!("{key}: {}", result[key]);
@@ -135,6 +136,16 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
     // A dropped connection comes back (the first back-off is 0.5 s ± 25 %) with the face.
     let back = count(&result, "reconnectedAfterMs");
     assert!(back >= 300, "reconnected after {back} ms: sooner than the back-off");
+
+    // The WebGL2 context lost (as in a GPU reset) and restored: the face is built and drawn again.
+    assert_eq!(result["lostContext"], serde_json::json!({"lost": true, "generation": 0}));
+    let again = count(&result, "afterContextLoss");
+    assert!(again > MIN_FACE_PIXELS, "after the context's restore: only {again} face pixels");
+    let errors = result["contextErrors"].as_array().unwrap();
+    assert!(
+        !errors.iter().any(|e| e.as_str().unwrap().contains("WebGL") || e.as_str().unwrap().contains("context")),
+        "{errors:?}"
+    );
 
     // Without WebGL2 (here: ?mode=frame) the server's frames are shown.
     assert_eq!(result["frameModeErrors"], serde_json::json!([]));

@@ -79,6 +79,15 @@ await drive(chromium, 1280, 900, async (page, result) => {
   await waitFor(page, "the socket to close", "!facecastTest.ready", 5000);
   await waitFor(page, "the face after reconnecting", "facecastTest.ready && facecastTest.streams().some(s => s.drawn)", 20000);
   result.reconnectedAfterMs = Date.now() - dropped;
+  // The WebGL2 context is lost (a GPU reset) and restored: the faces are built and drawn again.
+  await page.evaluate(HELPERS);
+  const drawnId = await page.evaluate("facecastTest.streams().find((s) => s.drawn).stream");
+  await page.evaluate("facecastTest.loseContext(300)");
+  result.lostContext = await page.evaluate("facecastTest.context()");
+  await waitFor(page, "the context's restore", "(c => !c.lost && c.generation === 1)(facecastTest.context())", 20000);
+  await sleep(300);
+  result.afterContextLoss = await page.evaluate(`__count(facecastTest.pixels(${drawnId}))`);
+  result.contextErrors = await page.evaluate("facecastTest.errors()");
   // The fallback: the server's frames.
   await page.navigate(`${url}/rooms/${room}?mode=frame`);
   await waitFor(page, "the frame-mode page", "!!window.facecastTest && facecastTest.ready && facecastTest.mode() === 'frame'");

@@ -58,26 +58,75 @@ void main() {
 /** WebGL2 is missing or failed: the caller falls back to server-drawn frames. */
 export class RenderUnavailable extends Error {}
 
-/** The page's context: `{canvas, gl, program, uniform(name), last}`, made on first use. */
+/**
+ * The page's context, made on first use: `{canvas, gl, program, uniform(name), last, lost,
+ * generation}`. When the browser loses it (a GPU reset, or too many contexts on the machine),
+ * faces keep their last image and draw nothing; when it is restored the program is built again,
+ * `generation` rises, and each face rebuilds its buffers and textures at its next draw.
+ */
 let shared = null;
+const restoredListeners = [];
+
+/** Calls `listener()` whenever the page's context comes back after a loss (redraw then). */
+export function onContextRestored(listener) {
+  restoredListeners.push(listener);
+}
+
+function buildProgram(gl) {
+  const program = gl.createProgram();
+  gl.attachShader(program, compile(gl, gl.VERTEX_SHADER, VERTEX));
+  gl.attachShader(program, compile(gl, gl.FRAGMENT_SHADER, FRAGMENT));
+  gl.linkProgram(program);
+  if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new RenderUnavailable(`program: ${gl.getProgramInfoLog(program)}`);
+  return program;
+}
 
 function sharedContext() {
   if (shared) return shared;
   const canvas = document.createElement("canvas");
   const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
   if (!gl) throw new RenderUnavailable("this browser has no WebGL2");
-  const program = gl.createProgram();
-  gl.attachShader(program, compile(gl, gl.VERTEX_SHADER, VERTEX));
-  gl.attachShader(program, compile(gl, gl.FRAGMENT_SHADER, FRAGMENT));
-  gl.linkProgram(program);
-  if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new RenderUnavailable(`program: ${gl.getProgramInfoLog(program)}`);
   const locations = new Map();
-  const uniform = (name) => {
-    if (!locations.has(name)) locations.set(name, gl.getUniformLocation(program, name));
-    return locations.get(name);
+  const context = {
+    canvas,
+    gl,
+    program: buildProgram(gl),
+    uniform: (name) => {
+      if (!locations.has(name)) locations.set(name, gl.getUniformLocation(context.program, name));
+      return locations.get(name);
+    },
+    last: null,
+    lost: false,
+    generation: 0,
   };
-  shared = { canvas, gl, program, uniform, last: null };
+  canvas.addEventListener("webglcontextlost", (e) => {
+    e.preventDefault(); // asks for the restore
+    context.lost = true;
+  });
+  canvas.addEventListener("webglcontextrestored", () => {
+    locations.clear();
+    context.program = buildProgram(gl);
+    context.lost = false;
+    context.last = null;
+    context.generation += 1;
+    for (const listener of restoredListeners) listener();
+  });
+  shared = context;
   return shared;
+}
+
+/** For tests: whether the page's context is lost now, and how many times it was restored. */
+export function contextState() {
+  const context = sharedContext();
+  return { lost: context.lost, generation: context.generation };
+}
+
+/** For tests: loses the page's context as a GPU reset would, and restores it `afterMs` later. */
+export function loseContextForTests(afterMs) {
+  const extension = sharedContext().gl.getExtension("WEBGL_lose_context");
+  if (!extension) throw new Error("no WEBGL_lose_context here");
+  extension.loseContext();
+  setTimeout(() => extension.restoreContext(), afterMs);
 }
 
 /** Whether faces can be drawn here: WebGL2, and the shaders build. */
@@ -217,19 +266,28 @@ export class FaceRenderer {
     if (model.peris.length > MAX_PERIS) throw new Error(`model ${model.name}: ${model.peris.length} PERIs, at most ${MAX_PERIS} drawn`);
     const target = canvas.getContext("2d");
     if (!target) throw new Error("the face's canvas gives no 2D context");
-    const { gl, program } = context;
     this.context = context;
-    this.gl = gl;
+    this.gl = context.gl;
+    this.uniform = context.uniform;
     this.target = target;
     this.canvas = canvas;
     this.model = model;
-    this.program = program;
-    this.uniform = context.uniform;
     const { mesh } = model;
     const vertices = mesh.vertexPosition.length;
     this.vertexPositions = new Float32Array(3 * vertices);
     this.vertexNormals = new Float32Array(3 * vertices);
     this.normals = new Float32Array(mesh.rest.length);
+    this.atlas = packAtlas(model.peris, this.gl.getParameter(this.gl.MAX_TEXTURE_SIZE));
+    this.orbit = { yaw: 0, pitch: 0, zoom: 1 };
+    this.generation = -1;
+    if (!context.lost) this.build();
+  }
+
+  /** Makes this face's buffers and textures in the context (again, after a restore). */
+  build() {
+    const { gl, program } = this.context;
+    const { mesh, texture } = this.model;
+    this.generation = this.context.generation;
     this.vao = gl.createVertexArray();
     gl.bindVertexArray(this.vao);
     const buffer = (name, data, size, usage) => {
@@ -256,15 +314,14 @@ export class FaceRenderer {
     gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.SRGB8_ALPHA8, gl.RGBA, gl.UNSIGNED_BYTE, model.texture);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.SRGB8_ALPHA8, gl.RGBA, gl.UNSIGNED_BYTE, texture);
     gl.generateMipmap(gl.TEXTURE_2D);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
 
-    const atlas = packAtlas(model.peris, gl.getParameter(gl.MAX_TEXTURE_SIZE));
-    this.atlas = atlas;
+    const atlas = this.atlas;
     this.ratios = gl.createTexture();
     gl.bindTexture(gl.TEXTURE_2D, this.ratios);
     gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
@@ -273,7 +330,13 @@ export class FaceRenderer {
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
-    this.orbit = { yaw: 0, pitch: 0, zoom: 1 };
+  }
+
+  /** Whether the context can draw this face now, rebuilding it after a restore. */
+  usable() {
+    if (this.context.lost) return false;
+    if (this.generation !== this.context.generation) this.build();
+    return true;
   }
 
   /** Takes deformed positions (3 per position) for the next draws. */
@@ -290,6 +353,8 @@ export class FaceRenderer {
       this.vertexNormals[3 * v + 1] = this.normals[p + 1];
       this.vertexNormals[3 * v + 2] = this.normals[p + 2];
     }
+    // Lost: kept for the rebuild, which uploads them.
+    if (!this.usable()) return;
     const gl = this.gl;
     gl.bindBuffer(gl.ARRAY_BUFFER, this.positionBuffer);
     gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.vertexPositions);
@@ -302,6 +367,8 @@ export class FaceRenderer {
    * half without PERIs and the right half with them.
    */
   draw(exponents, { peris: periOn = true, split = false } = {}) {
+    // While the context is lost the canvas keeps its last image.
+    if (!this.usable()) return;
     const gl = this.gl;
     const w = this.canvas.width;
     const h = this.canvas.height;
@@ -314,7 +381,7 @@ export class FaceRenderer {
     gl.clearColor(40 / 255, 44 / 255, 52 / 255, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     gl.enable(gl.DEPTH_TEST);
-    gl.useProgram(this.program);
+    gl.useProgram(this.context.program);
     gl.bindVertexArray(this.vao);
     gl.activeTexture(gl.TEXTURE0);
     gl.bindTexture(gl.TEXTURE_2D, this.base);
@@ -364,6 +431,7 @@ export class FaceRenderer {
   /** The pixels of this face's last `draw()` as RGBA rows, bottom row first (for tests): call it
    * right after drawing, before another face draws. */
   readPixels() {
+    if (this.context.lost) throw new Error("readPixels: the WebGL2 context is lost");
     if (this.context.last !== this) throw new Error("readPixels: another face drew last; draw this one first");
     const gl = this.gl;
     const out = new Uint8Array(this.canvas.width * this.canvas.height * 4);
@@ -373,6 +441,7 @@ export class FaceRenderer {
 
   /** Frees this face's buffers and textures (the page's context and program stay). */
   dispose() {
+    if (this.context.lost || this.generation !== this.context.generation) return; // gone with the context
     const gl = this.gl;
     gl.deleteTexture(this.base);
     gl.deleteTexture(this.ratios);

@@ -8,7 +8,7 @@
 import { emptyFrame, parseDataFrame } from "./wire.js";
 import { deform } from "./deform.js";
 import { animatedPart, loadModel, periExponents } from "./model.js";
-import { FaceRenderer, Orbit } from "./render.js";
+import { FaceRenderer, Orbit, onContextRestored } from "./render.js";
 import { Face, errorShower, parseControl } from "./face.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
 import { reconnectDelay } from "./reconnect.js";
@@ -327,6 +327,12 @@ function drawOwn() {
   state.renderer.setPositions(state.positions);
   state.renderer.draw(periExponents(state.model.peris, animated), { peris: state.view.peris });
 }
+
+// A restored WebGL2 context has nothing drawn: the studio's face and the others draw again.
+onContextRestored(() => {
+  state.redraw = true;
+  for (const f of state.faces.values()) f.dirty = true;
+});
 
 function animate(now) {
   publish(now);

@@ -7,7 +7,7 @@
 import { parseDataFrame } from "./wire.js";
 import { CANVAS_SIZE, Face, errorShower, parseControl } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
-import { webgl2Available } from "./render.js";
+import { contextState, loseContextForTests, onContextRestored, webgl2Available } from "./render.js";
 
 const params = new URLSearchParams(location.search);
 const room = decodeURIComponent(location.pathname.replace(/^\/rooms\//, "").replace(/\/$/, ""));
@@ -167,6 +167,11 @@ function switchMode(mode) {
   state.socket?.close();
 }
 
+// A restored WebGL2 context has nothing drawn: every face draws again.
+onContextRestored(() => {
+  for (const face of state.faces.values()) face.dirty = true;
+});
+
 function animate(now) {
   for (const face of state.faces.values()) {
     face.render();
@@ -205,7 +210,8 @@ requestAnimationFrame(animate);
  * frame `frameNumber(id)` shows; `setPeris`, `setSplit`; `pause(true)` holds each face at its
  * current frame; `pixels(id)` draws the face now and reads its canvas (RGBA, bottom row first);
  * `inject(id, bytes)` feeds a packet to a face's decoder, `faceError(id)` the error it shows;
- * `dropConnection()` closes the socket (the page reconnects).
+ * `dropConnection()` closes the socket (the page reconnects); `loseContext(ms)` loses the WebGL2
+ * context for `ms`, `context()` says whether it is lost and how many times it came back.
  */
 window.facecastTest = {
   get ready() {
@@ -229,6 +235,10 @@ window.facecastTest = {
   pause: (on) => (state.paused = on),
   /** Closes the socket as a network failure would; the page reconnects. */
   dropConnection: () => state.socket?.close(),
+  /** Loses the page's WebGL2 context as a GPU reset would, restored `afterMs` later. */
+  loseContext: (afterMs = 300) => loseContextForTests(afterMs),
+  /** `{lost, generation}`: whether the context is lost, and how many times it came back. */
+  context: contextState,
   /** Hands `bytes` (an array of numbers) to stream `id`'s decoder as if the server had sent them. */
   inject: (id, bytes) => state.faces.get(id)?.packet(bytes.length, Uint8Array.from(bytes)),
   /** The error shown on face `id`, or null. */
