@@ -10,13 +10,10 @@
 mod common;
 
 use std::process::{Command, Stdio};
-use std::sync::Arc;
 
-use common::browser::{Driver, artifacts, chromium_or_skip, repo};
-use common::{Child, TestServer};
-use facecast_server::{Config, Faces, Server};
+use common::Child;
+use common::browser::{Driver, artifacts, chromium_or_skip, james_server, repo};
 use fap_codec::text::{ParseOptions, parse};
-use peri_engine::Face;
 
 const ROOM: &str = "browser";
 /// The canvas is 384 × 384; a drawn face covers far more than this.
@@ -34,12 +31,7 @@ async fn the_viewer_draws_the_faces_the_engine_deforms() {
         Ok(path) => path,
         Err(skipped) => return println!("{skipped}"),
     };
-    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
-    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
-    let server =
-        TestServer::run(Server::bind_with_faces(config, Faces::single("default", face.clone())).await.unwrap());
-    let room = server.rooms.create(Some(ROOM), false).unwrap();
-    let token = room.token.expose().to_owned();
+    let (server, face, token) = james_server(ROOM).await;
 
     let out = artifacts("viewer");
     let mut driver = Driver::spawn(

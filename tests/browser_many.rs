@@ -6,14 +6,9 @@
 
 mod common;
 
-use std::sync::Arc;
-
-use common::TestServer;
-use common::browser::{Driver, artifacts, chromium_or_skip, repo};
+use common::browser::{Driver, artifacts, chromium_or_skip, james_server};
 use facecast_client::ParticipantClient;
-use facecast_server::{Config, Faces, Server};
 use fap_codec::{FapFrame, FrameRate};
-use peri_engine::Face;
 
 const ROOM: &str = "many";
 const FACES: u32 = 20;
@@ -29,11 +24,7 @@ async fn twenty_faces_all_show() {
         Ok(path) => path,
         Err(skipped) => return println!("{skipped}"),
     };
-    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
-    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
-    let server = TestServer::run(Server::bind_with_faces(config, Faces::single("default", face)).await.unwrap());
-    let room = server.rooms.create(Some(ROOM), false).unwrap();
-    let token = room.token.expose().to_owned();
+    let (server, _, token) = james_server(ROOM).await;
     let mut participants = Vec::new();
     for i in 0..FACES {
         let name = format!("p{i:02}");

@@ -9,17 +9,14 @@
 
 mod common;
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use common::browser::{Driver, artifacts, chromium_or_skip, repo};
-use common::{TestServer, within};
+use common::browser::{Driver, artifacts, chromium_or_skip, james_server};
+use common::within;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
 use facecast_server::demo::Clip;
-use facecast_server::{Config, Faces, Server};
 use fap_codec::text::{ParseOptions, parse};
 use fap_codec::{FapFrame, FrameRate};
-use peri_engine::Face;
 
 const ROOM: &str = "studio-test";
 const RAISED: i32 = 600;
@@ -37,11 +34,7 @@ async fn the_studio_publishes_what_its_sliders_show() {
         Ok(path) => path,
         Err(skipped) => return println!("{skipped}"),
     };
-    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
-    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
-    let server = TestServer::run(Server::bind_with_faces(config, Faces::single("default", face)).await.unwrap());
-    let room = server.rooms.create(Some(ROOM), false).unwrap();
-    let token = room.token.expose().to_owned();
+    let (server, _, token) = james_server(ROOM).await;
 
     // The other participant publishes a talking clip for as long as the test runs.
     let fps = FrameRate::per_second(25);

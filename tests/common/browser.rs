@@ -5,8 +5,13 @@
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 use std::time::Duration;
+
+use facecast_server::{Config, Faces, Server};
+use peri_engine::Face;
+
+use super::TestServer;
 
 /// How long a driver may take to print its next line.
 const DRIVER_PATIENCE: Duration = Duration::from_secs(240);
@@ -27,6 +32,18 @@ pub fn chromium_or_skip() -> Result<PathBuf, &'static str> {
         return Err("SKIPPED: node not found (install nodejs to run the browser test)");
     }
     Ok(path)
+}
+
+/// A server on a loopback port with the committed james face (what the browser draws, loaded from
+/// the repository), no demo room, and a public room `room`: the server, the face and the room's
+/// join token.
+pub async fn james_server(room: &str) -> (TestServer, Arc<Face>, String) {
+    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
+    let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
+    let server =
+        TestServer::run(Server::bind_with_faces(config, Faces::single("default", face.clone())).await.unwrap());
+    let token = server.rooms.create(Some(room), false).unwrap().token.expose().to_owned();
+    (server, face, token)
 }
 
 /// Where a browser test leaves its screenshots: `target/browser-artifacts/NAME`.
