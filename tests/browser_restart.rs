@@ -1,17 +1,18 @@
 //! The browser viewer across a server restart, in headless Chromium: `facecast serve` with its
 //! demo room, the room page opened by `clients/web/e2e/drive-restart.mjs`, the server stopped with
 //! SIGTERM and a new one started on the same address 2 s later. The page must say why it lost the
-//! connection (the server's close reason, a line that goes once it is back), keep trying with back-off while nothing listens, come
-//! back by itself, and draw the new server's three faces, moving. Screenshots go to `target/browser-artifacts/restart/`. Without Chromium
-//! or node the test says SKIPPED and passes.
+//! connection (the server's close reason, a line that goes once it is back), keep trying with
+//! back-off while nothing listens, come back by itself, and draw the new server's three faces,
+//! moving. Screenshots go to `target/browser-artifacts/restart/`. Without Chromium or node the test
+//! says SKIPPED and passes.
 
 mod common;
 
 use std::io::{BufRead, BufReader, Lines};
 use std::process::{ChildStdout, Command, Stdio};
 
-use common::Child;
 use common::browser::{Driver, artifacts, chromium_or_skip};
+use common::{Child, serve_url};
 
 /// How long no server listens between the old one's exit and the new one's start.
 const DOWN_FOR: std::time::Duration = std::time::Duration::from_millis(2000);
@@ -26,7 +27,7 @@ fn serve(bind: &str) -> (Child, String, Lines<BufReader<ChildStdout>>) {
         .unwrap();
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
     let first = lines.next().expect("serve prints its URL").unwrap();
-    let url = first.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
+    let url = serve_url(&first);
     (Child(child), url, lines)
 }
 

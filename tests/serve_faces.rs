@@ -10,7 +10,7 @@ use facecast_client::http::{create_room, request};
 use fap_codec::FrameRate;
 
 mod common;
-use common::{Child, within};
+use common::{Child, serve_url, within};
 
 fn facecast() -> Command {
     Command::new(env!("CARGO_BIN_EXE_facecast"))
@@ -36,7 +36,7 @@ async fn a_second_face_is_served_and_chosen_by_name() {
         for _ in lines {}
     });
     let line = within("the server's first line", first_rx).await.unwrap().unwrap().unwrap();
-    let url = line.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
+    let url = serve_url(&line);
 
     let (status, body) = request(&url, "GET", "/api/models", "").await.unwrap();
     assert_eq!(status, 200, "{body}");

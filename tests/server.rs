@@ -17,7 +17,7 @@ use fap_codec::{FapFrame, FrameRate};
 use futures_util::StreamExt;
 
 mod common;
-use common::{Child, PATIENCE, TestServer, within};
+use common::{Child, PATIENCE, TestServer, serve_url, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
 
@@ -466,7 +466,7 @@ async fn graceful_shutdown_closes_every_socket_with_a_close_frame() {
     );
     let mut lines = std::io::BufReader::new(serve.0.stdout.take().unwrap()).lines();
     let first = lines.next().unwrap().unwrap();
-    let url = first.split_whitespace().find(|w| w.starts_with("http://")).unwrap().trim_end_matches('/').to_owned();
+    let url = serve_url(&first);
     let token_line = lines.next().unwrap().unwrap();
     let token = token_line.rsplit(' ').next().unwrap().to_owned();
     // The pages to open: the demo room's viewer, and the studio already holding the token.

@@ -18,7 +18,7 @@ use fap_codec::{FapFrame, FrameRate};
 use tokio::sync::oneshot;
 
 mod common;
-use common::{Child, TestServer, within};
+use common::{Child, TestServer, serve_url, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
 
@@ -216,12 +216,7 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
         for _ in lines {}
     });
     let line = within("the server's first line", first_rx).await.unwrap().unwrap().unwrap();
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("expected the server's URL, found '{line}'"))
-        .trim_end_matches('/')
-        .to_owned();
+    let url = serve_url(&line);
     let room = create_room(&url, Some("kill"), false).await.unwrap();
     let mut ada = ParticipantClient::connect(&url, "kill", "ada", &room.token, None, FPS).await.unwrap();
     let sent = talker(0..55);

@@ -60,6 +60,16 @@ impl Drop for Child {
     }
 }
 
+/// The URL in `facecast serve`'s first line (`facecast serving on http://ADDR/ …`), without its
+/// trailing slash.
+pub fn serve_url(line: &str) -> String {
+    line.split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("expected the server's URL, found '{line}'"))
+        .trim_end_matches('/')
+        .to_owned()
+}
+
 /// `f`, or a panic naming `what` after [`PATIENCE`].
 pub async fn within<T>(what: &str, f: impl Future<Output = T>) -> T {
     tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("timed out: {what}"))

@@ -20,6 +20,15 @@ export const CHROMIUM_FLAGS = [
   "--remote-debugging-pipe",
 ];
 
+/**
+ * An in-page function (source text) counting how many pixels of `{data}` (RGBA) differ from the
+ * pages' background colour (40, 44, 52) by more than 24 levels summed, and how many do not:
+ * `{face, background}`.
+ */
+export const FACE_PIXELS = `(p => { let face = 0, background = 0; for (let i = 0; i < p.data.length; i += 4) {
+  if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) face++; else background++; }
+  return { face, background }; })`;
+
 export async function launch(executable) {
   const profile = mkdtempSync(join(tmpdir(), "facecast-chromium-"));
   const child = spawn(executable, [...CHROMIUM_FLAGS, `--user-data-dir=${profile}`, "about:blank"], {
@@ -93,6 +102,11 @@ export async function waitFor(page, what, expression, errorsExpression, timeoutM
     }
     await new Promise((r) => setTimeout(r, 100));
   }
+}
+
+/** `waitFor` on the room page, naming its own error list (`window.facecastTest.errors()`). */
+export function waitForViewer(page, what, expression, timeoutMs) {
+  return waitFor(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
 }
 
 /** A page (tab) of `browser` with the methods the driver needs. */

@@ -6,23 +6,17 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { drive, waitFor as waitForIn } from "./cdp.mjs";
+import { FACE_PIXELS, drive, waitForViewer as waitFor } from "./cdp.mjs";
 
 const [chromium, url, room, count, out] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
-
-const waitFor = (page, what, expression, timeoutMs) =>
-  waitForIn(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
 
 /** Per face canvas on the page: its stream's name, how many pixels are the background colour and
  * how many are not (a lost context's canvas is transparent black: no background at all). */
 const SHOWN = `[...document.querySelectorAll("figure.face")].map((f) => {
   const c = f.querySelector("canvas"); const copy = document.createElement("canvas");
   copy.width = c.width; copy.height = c.height; const g = copy.getContext("2d"); g.drawImage(c, 0, 0);
-  const p = g.getImageData(0, 0, c.width, c.height).data;
-  let face = 0, background = 0; for (let i = 0; i < p.length; i += 4) {
-    if (Math.abs(p[i] - 40) + Math.abs(p[i + 1] - 44) + Math.abs(p[i + 2] - 52) > 24) face++; else background++; }
-  return { name: f.querySelector("figcaption").textContent, face, background }; })`;
+  return { name: f.querySelector("figcaption").textContent, ...${FACE_PIXELS}(g.getImageData(0, 0, c.width, c.height)) }; })`;
 
 await drive(chromium, 1600, 1400, async (page, result) => {
   await page.navigate(`${url}/rooms/${room}`);

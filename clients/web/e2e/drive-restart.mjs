@@ -8,13 +8,10 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { drive, waitFor as waitForIn } from "./cdp.mjs";
+import { drive, waitForViewer as waitFor } from "./cdp.mjs";
 
 const [chromium, url, out] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
-
-const waitFor = (page, what, expression, timeoutMs) =>
-  waitForIn(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
 
 const DRAWN = "facecastTest.streams().filter((s) => s.drawn).map((s) => s.name).sort()";
 

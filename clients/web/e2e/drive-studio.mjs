@@ -10,7 +10,7 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { drive, waitFor as waitForIn } from "./cdp.mjs";
+import { FACE_PIXELS, drive, waitFor as waitForIn } from "./cdp.mjs";
 
 const [chromium, url, room, token, out, peer = "peer", brows = "600"] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
@@ -28,8 +28,7 @@ const pick = (id, value, range, level) => `(() => { const s = document.getElemen
   s.dispatchEvent(new Event("change")); const r = document.getElementById("${range}"); r.value = ${level};
   r.dispatchEvent(new Event("input")); return [s.value, r.value]; })()`;
 
-const COUNT = `(p => { let n = 0; for (let i = 0; i < p.data.length; i += 4) {
-  if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) n++; } return n; })`;
+const COUNT = `(p => ${FACE_PIXELS}(p).face)`;
 
 await drive(chromium, 1400, 1000, async (page, result) => {
   const query = new URLSearchParams({ room, token, name: "studio" });

@@ -8,20 +8,16 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { drive, waitFor as waitForIn } from "./cdp.mjs";
+import { FACE_PIXELS, drive, waitForViewer as waitFor } from "./cdp.mjs";
 
 const [chromium, url, room, out, hold = "1:0:0", leave] = process.argv.slice(2);
 const [period, from, to] = hold.split(":").map(Number);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-const waitFor = (page, what, expression, timeoutMs) =>
-  waitForIn(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
-
 // In-page helpers: how many pixels differ from the background, and where two captures differ.
 const HELPERS = `
-window.__count = (p) => { let n = 0; for (let i = 0; i < p.data.length; i += 4) {
-  if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) n++; } return n; };
+window.__count = (p) => ${FACE_PIXELS}(p).face;
 window.__diff = (a, b) => { const h = a.height, w = a.width; let upper = 0, lower = 0, sum = 0;
   for (let y = 0; y < h; y++) for (let x = 0; x < w; x++) { const i = 4 * (y * w + x);
     const d = Math.abs(a.data[i] - b.data[i]) + Math.abs(a.data[i + 1] - b.data[i + 1]) + Math.abs(a.data[i + 2] - b.data[i + 2]);
