@@ -2,7 +2,6 @@
 //! (`/api/models`) and chosen by a participant's hello; bad `--face` arguments stop the server
 //! before it listens, saying what is wrong.
 
-use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
 use facecast_client::ParticipantClient;
@@ -10,7 +9,7 @@ use facecast_client::http::{create_room, request};
 use fap_codec::FrameRate;
 
 mod common;
-use common::{Child, serve_url, within};
+use common::{Child, served_url};
 
 fn facecast() -> Command {
     Command::new(env!("CARGO_BIN_EXE_facecast"))
@@ -28,15 +27,7 @@ async fn a_second_face_is_served_and_chosen_by_name() {
             .spawn()
             .unwrap(),
     );
-    let stdout = child.0.stdout.take().unwrap();
-    let (first_tx, first_rx) = tokio::sync::oneshot::channel();
-    std::thread::spawn(move || {
-        let mut lines = BufReader::new(stdout).lines();
-        let _ = first_tx.send(lines.next());
-        for _ in lines {}
-    });
-    let line = within("the server's first line", first_rx).await.unwrap().unwrap().unwrap();
-    let url = serve_url(&line);
+    let url = served_url(&mut child).await;
 
     let (status, body) = request(&url, "GET", "/api/models", "").await.unwrap();
     assert_eq!(status, 200, "{body}");

@@ -3,7 +3,6 @@
 //! recording leaves a file that reads up to its last flush, and replaying that file into a room
 //! reaches a viewer; replay file names cannot leave the record folder. Every wait is bounded.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -15,10 +14,9 @@ use facecast_server::record::read_recording;
 use facecast_server::{Config, Limits, Server};
 use fap_codec::wire::{WireOptions, decode_file, encode_file};
 use fap_codec::{FapFrame, FrameRate};
-use tokio::sync::oneshot;
 
 mod common;
-use common::{Child, TestServer, serve_url, within};
+use common::{Child, TestServer, served_url, within};
 
 const FPS: FrameRate = FrameRate::per_second(25);
 
@@ -207,16 +205,7 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
             .spawn()
             .unwrap(),
     );
-    let stdout = child.0.stdout.take().unwrap();
-    // Reads on to the end: a closed pipe would end the server at its next line of output.
-    let (first_tx, first_rx) = oneshot::channel();
-    std::thread::spawn(move || {
-        let mut lines = BufReader::new(stdout).lines();
-        let _ = first_tx.send(lines.next());
-        for _ in lines {}
-    });
-    let line = within("the server's first line", first_rx).await.unwrap().unwrap().unwrap();
-    let url = serve_url(&line);
+    let url = served_url(&mut child).await;
     let room = create_room(&url, Some("kill"), false).await.unwrap();
     let mut ada = ParticipantClient::connect(&url, "kill", "ada", &room.token, None, FPS).await.unwrap();
     let sent = talker(0..55);

@@ -60,6 +60,22 @@ impl Drop for Child {
     }
 }
 
+/// The URL `facecast serve` (`child`, its stdout piped) prints first, once it listens. Its stdout
+/// is read on to the end on a thread of its own: a closed pipe would end the server at its next
+/// line of output.
+pub async fn served_url(child: &mut Child) -> String {
+    use std::io::BufRead;
+    let stdout = child.0.stdout.take().expect("serve's stdout is piped");
+    let (first_tx, first_rx) = oneshot::channel();
+    std::thread::spawn(move || {
+        let mut lines = std::io::BufReader::new(stdout).lines();
+        let _ = first_tx.send(lines.next());
+        for _ in lines {}
+    });
+    let line = within("the server's first line", first_rx).await.unwrap().expect("serve prints a line").unwrap();
+    serve_url(&line)
+}
+
 /// The URL in `facecast serve`'s first line (`facecast serving on http://ADDR/ …`), without its
 /// trailing slash.
 pub fn serve_url(line: &str) -> String {
