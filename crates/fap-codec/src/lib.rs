@@ -37,5 +37,5 @@ pub use model::fapu::Fapu;
 pub use model::feature_point::FeaturePoint;
 pub use model::frame::{FapFrame, FapMask, FrameRate, MAX_FAP_VALUE};
 pub use model::high_level::{Expression, Viseme};
-pub use model::table::{FAP_COUNT, FAP_TABLE, FapInfo, FapUnit, fap_info};
+pub use model::table::{FAP_COUNT, FAP_TABLE, FBA_WIDEST_RANGE_STEPS, FapInfo, FapUnit, fap_info, fap_limit};
 pub use push::FrameDecoder;

@@ -75,18 +75,8 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
-/// The widest intra range an MPEG-4 FBA stream header can declare for a FAP, in its quantiser
-/// steps (a 5-bit `v` times 60; ISO/IEC 14496-2, `docs/formats.md`).
-pub const FBA_WIDEST_RANGE_STEPS: i32 = 31 * 60;
-
-/// The largest magnitude FAP `n` (3..=68) may take: the widest range a standard FBA stream can
-/// carry it in, [`FBA_WIDEST_RANGE_STEPS`] times the FAP's quantiser step from the FAP table.
-/// (The table's own I-frame ranges are a decoder's defaults, and real files pass them: the
-/// committed fixture closes the eyelids to 1100 where the default range ends at 1080.)
-pub fn fap_limit(n: u8) -> Option<i32> {
-    let info = fap_info(n)?;
-    (n >= 3).then(|| FBA_WIDEST_RANGE_STEPS.max(i32::from(info.i_range)) * i32::from(info.quant_step))
-}
+/// The range limits are the codec's: what a standard FBA stream can carry.
+pub use fap_codec::{FBA_WIDEST_RANGE_STEPS, fap_limit};
 
 fn check_ranges(at: &str, frame: &FapFrame) -> Result<(), InputError> {
     for n in frame.mask.iter().filter(|&n| n >= 3) {

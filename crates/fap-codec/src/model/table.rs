@@ -1044,6 +1044,19 @@ pub fn fap_info(number: u8) -> Option<&'static FapInfo> {
     FAP_TABLE.get(usize::from(number).checked_sub(1)?)
 }
 
+/// The widest intra range an MPEG-4 FBA stream header can declare for a FAP, in its quantiser
+/// steps (a 5-bit `v` times 60; ISO/IEC 14496-2, `docs/formats.md`).
+pub const FBA_WIDEST_RANGE_STEPS: i32 = 31 * 60;
+
+/// The largest magnitude low-level FAP `number` (3..=68) may take: the widest range a standard
+/// FBA stream can carry it in, [`FBA_WIDEST_RANGE_STEPS`] times the FAP's quantiser step from
+/// the table. (The table's own I-frame ranges are a decoder's defaults, and real files pass them.)
+/// `None` for FAP1, FAP2 and numbers outside 1..=68.
+pub fn fap_limit(number: u8) -> Option<i32> {
+    let info = fap_info(number)?;
+    (number >= 3).then(|| FBA_WIDEST_RANGE_STEPS.max(i32::from(info.i_range)) * i32::from(info.quant_step))
+}
+
 /// The FAP numbers of each of the 10 groups, as `first..=last`.
 pub const FAP_GROUPS: [(u8, u8); 10] =
     [(1, 2), (3, 18), (19, 30), (31, 38), (39, 42), (43, 47), (48, 50), (51, 60), (61, 64), (65, 68)];
