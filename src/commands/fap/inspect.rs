@@ -44,6 +44,9 @@ struct Report {
     wire_kbit_per_s: f64,
     wire_key_packets: usize,
     file_bytes: usize,
+    /// Live Link takes only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    take: Option<load::TakeInfo>,
 }
 
 pub fn run(path: &Path, json: bool) -> Result<ExitCode, String> {
@@ -110,8 +113,12 @@ fn build(path: &Path, l: &load::Loaded) -> Result<Report, String> {
             Format::Text => "fap",
             Format::Fba => "fba",
             Format::Stream => "fcs",
+            Format::LiveLink => "csv",
         },
-        dialect: l.dialect.map(Dialect::name),
+        dialect: match l.format {
+            Format::LiveLink => Some("livelink-csv"),
+            _ => l.dialect.map(Dialect::name),
+        },
         line_ending: l.line_ending.map(|e| match e {
             LineEnding::Lf => "lf",
             LineEnding::CrLf => "crlf",
@@ -136,13 +143,19 @@ fn build(path: &Path, l: &load::Loaded) -> Result<Report, String> {
         wire_kbit_per_s: wire.kbit_per_s,
         wire_key_packets: keys,
         file_bytes: l.size,
+        take: l.take.clone(),
     })
 }
 
 fn print_text(r: &Report) {
     outln!("file       {}", r.file);
-    match (r.dialect, r.line_ending) {
-        (Some(d), Some(e)) => outln!("format     .fap text, {d} dialect, {} line ends", e.to_uppercase()),
+    match (r.dialect, r.line_ending, &r.take) {
+        (Some(d), Some(e), _) => outln!("format     .fap text, {d} dialect, {} line ends", e.to_uppercase()),
+        (_, _, Some(t)) => {
+            let assumed = if t.timecode_rate_assumed { " (assumed: the take is too short to show it)" } else { "" };
+            outln!("format     Live Link Face CSV take ({} column)", t.count_column);
+            outln!("timecode   {} fps{assumed}", t.timecode_rate);
+        }
         _ => outln!("format     .{}", r.format),
     }
     if let Some(v) = &r.version {
@@ -160,6 +173,19 @@ fn print_text(r: &Report) {
     };
     outln!("frames     {}{numbers}{declared}", r.frames);
     outln!("duration   {:.3} s", r.duration_s);
+    if let Some(t) = &r.take {
+        outln!(
+            "rows       {}: {} with the face lost, {} frames dropped (held, then eased to neutral)",
+            t.rows,
+            t.lost_rows,
+            t.dropped_frames
+        );
+        if t.skipped_frames > 0 {
+            outln!("           {} of those not written: the face was neutral by then", t.skipped_frames);
+        }
+        let said = |b: bool| if b { "recorded" } else { "0 in every row (not recorded)" };
+        outln!("rotations  head {}, eyes {}", said(t.head_rotation), said(t.eye_rotation));
+    }
     let list: Vec<String> = r.faps_used.iter().map(u8::to_string).collect();
     outln!("faps used  {} : {}", r.faps_used.len(), list.join(" "));
     if r.rounded_values > 0 {

@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use face_capture::GapPolicy;
+use face_capture::livelink::csv;
 use fap_codec::text::{self, Dialect, FapHeader, LineEnding, ParseOptions, WriteOptions};
 use fap_codec::{FapFrame, FrameRate, fba, wire};
 
@@ -15,6 +17,8 @@ pub enum Format {
     Fba,
     /// `.fcs` facecast stream file.
     Stream,
+    /// A Live Link Face CSV take (read only).
+    LiveLink,
 }
 
 impl Format {
@@ -34,7 +38,9 @@ impl Format {
 
     /// The format of file content, by its first bytes.
     fn sniff(bytes: &[u8]) -> Format {
-        if bytes.starts_with(&[0, 0, 1, 0xBA]) {
+        if csv::sniff(bytes) {
+            Format::LiveLink
+        } else if bytes.starts_with(&[0, 0, 1, 0xBA]) {
             Format::Fba
         } else if bytes.starts_with(wire::MAGIC) {
             Format::Stream
@@ -63,6 +69,31 @@ pub struct Loaded {
     pub rounded_values: u64,
     /// The file's size in bytes.
     pub size: usize,
+    /// For Live Link takes: what the take held besides its frames.
+    pub take: Option<TakeInfo>,
+}
+
+/// What a Live Link Face take says about itself, and what reading it made up.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TakeInfo {
+    /// The count column as spelled.
+    pub count_column: String,
+    /// The rate the timecodes count at.
+    pub timecode_rate: u32,
+    /// Whether the take was too short to show it (60, the app's, was assumed).
+    pub timecode_rate_assumed: bool,
+    /// Rows in the file.
+    pub rows: usize,
+    /// Rows where the face was lost: the last face held, then eased to neutral.
+    pub lost_rows: usize,
+    /// Frame numbers no row had (the app dropped them), filled the same way.
+    pub dropped_frames: usize,
+    /// Lost or dropped frames not written: the face was away long enough to reach neutral.
+    pub skipped_frames: usize,
+    /// Whether the take has head rotations (not all 0).
+    pub head_rotation: bool,
+    /// Whether the take has eye rotations (not all 0).
+    pub eye_rotation: bool,
 }
 
 /// Reads and decodes `path`; errors are one line naming the file and the place.
@@ -82,6 +113,7 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
                 frames: file.frames,
                 rounded_values: file.rounded_values,
                 size,
+                take: None,
             })
         }
         Format::Fba => {
@@ -95,6 +127,7 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
                 frames: stream.frames,
                 rounded_values: 0,
                 size,
+                take: None,
             })
         }
         Format::Stream => {
@@ -109,6 +142,34 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
                 frames: file.frames,
                 rounded_values: 0,
                 size,
+                take: None,
+            })
+        }
+        Format::LiveLink => {
+            let take = csv::parse(&bytes).map_err(|e| format!("{}:{e}", path.display()))?;
+            let made = take.frames(&GapPolicy::STANDARD);
+            let info = TakeInfo {
+                count_column: take.count_column.clone(),
+                timecode_rate: take.timecode_rate,
+                timecode_rate_assumed: take.timecode_rate_assumed,
+                rows: take.rows.len(),
+                lost_rows: made.lost,
+                dropped_frames: made.dropped,
+                skipped_frames: made.skipped,
+                head_rotation: take.head_rotation,
+                eye_rotation: take.eye_rotation,
+            };
+            let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            Ok(Loaded {
+                format: Format::LiveLink,
+                dialect: None,
+                line_ending: None,
+                header: FapHeader::new(&stem, take.fps, made.frames.len() as u64),
+                has_version: false,
+                frames: made.frames,
+                rounded_values: 0,
+                size,
+                take: Some(info),
             })
         }
     }
@@ -131,6 +192,7 @@ pub fn encode(
             let opts = fba::FbaOptions { fap_quant: quant, fps: header.fps, ..fba::FbaOptions::default() };
             fba::encode(frames, &opts).map_err(|e| format!("cannot write .fba: {e}"))
         }
+        Format::LiveLink => Err("Live Link Face CSV is read, not written: write .fap, .fba or .fcs".to_string()),
         Format::Stream => {
             let opts = wire::WireOptions { quant, ..wire::WireOptions::default() };
             wire::encode_file(&header.name, header.fps, frames, opts).map_err(|e| format!("cannot write .fcs: {e}"))

@@ -15,15 +15,16 @@ use clap::{Subcommand, ValueEnum};
 pub enum FapCommand {
     /// Show a file's dialect, header, FAPs, value ranges and its size in every format.
     Inspect {
-        /// A .fap, .fba or .fcs file.
+        /// A .fap, .fba or .fcs file, or a Live Link Face CSV take.
         file: PathBuf,
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },
-    /// Convert between .fap, .fba and .fcs, chosen by the output's extension; lossless unless --quant.
+    /// Convert between .fap, .fba and .fcs (and from Live Link Face CSV takes), chosen by the output's
+    /// extension; lossless unless --quant.
     Convert {
-        /// The input file (.fap, .fba or .fcs; the format is recognised from its content).
+        /// The input file (.fap, .fba, .fcs or a Live Link Face .csv take; recognised from its content).
         input: PathBuf,
         /// The output file: .fap, .fba or .fcs.
         output: PathBuf,

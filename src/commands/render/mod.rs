@@ -20,7 +20,7 @@ use output::{Output, OutputKind};
 /// `facecast render` arguments.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The FAP file to draw (.fap text in any dialect, .fba or .fcs).
+    /// The FAP file to draw (.fap text in any dialect, .fba, .fcs or a Live Link Face CSV take).
     pub input: PathBuf,
     /// Where to write, by extension: .png (one frame), .gif or .webp (an animation at the file's
     /// frame rate), or a folder (one PNG per frame, frame_00000.png …; created if missing).

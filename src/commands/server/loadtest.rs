@@ -27,7 +27,7 @@ pub struct LoadtestArgs {
     /// View-only watchers in each room.
     #[arg(long, default_value_t = 0)]
     viewers_per_room: u32,
-    /// The FAP file every participant publishes, looping (.fap, .fba or .fcs).
+    /// The FAP file every participant publishes, looping (.fap, .fba, .fcs or a Live Link CSV take).
     #[arg(long, value_name = "FILE")]
     publish: PathBuf,
     /// How long participants publish: 30s, 500ms, 2m, or plain seconds. The whole run is bounded:

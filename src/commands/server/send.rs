@@ -13,7 +13,7 @@ use crate::out::outln;
 /// `facecast send` arguments.
 #[derive(Debug, Args)]
 pub struct SendArgs {
-    /// The FAP file to publish (.fap, .fba or .fcs).
+    /// The FAP file to publish (.fap, .fba, .fcs or a Live Link Face CSV take).
     file: PathBuf,
     /// The server, as http://HOST:PORT.
     #[arg(long)]
