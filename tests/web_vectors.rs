@@ -222,6 +222,69 @@ fn ratio_png_vector() -> String {
     format!("[\n{}\n]\n", entries.join(",\n"))
 }
 
+/// face-capture's ARKit mapping on poses that reach every part of it: each blendshape alone at
+/// full weight, weights out of range, pseudo-random blends, with and without head and eye
+/// angles. The table is what `GET /api/arkit` serves; `clients/web/js/arkit.js` must map each
+/// pose to exactly these values.
+fn arkit_vector() -> String {
+    use face_capture::arkit::mapping;
+    use face_capture::{ArkitPose, Blendshape, Rotation};
+    let mut poses = Vec::new();
+    for shape in Blendshape::ALL {
+        let mut pose = ArkitPose::NEUTRAL;
+        pose.set(shape, 1.0);
+        poses.push(pose);
+    }
+    let mut over = ArkitPose::NEUTRAL;
+    over.set(Blendshape::JawOpen, 1.5);
+    over.set(Blendshape::MouthSmileLeft, -0.25);
+    poses.push(over);
+    // A small xorshift: the same poses on every machine.
+    let mut state = 0x9e37_79b9_u32;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        (state >> 8) as f32 / (1 << 24) as f32
+    };
+    for i in 0..24 {
+        let mut pose = ArkitPose::NEUTRAL;
+        for shape in Blendshape::ALL {
+            let w = next();
+            pose.set(shape, if w < 0.5 { 0.0 } else { (w - 0.5) * 2.0 });
+        }
+        let mut angle = || Rotation { yaw: next() - 0.5, pitch: (next() - 0.5) * 0.6, roll: (next() - 0.5) * 0.3 };
+        if i % 2 == 0 {
+            pose.head = Some(angle());
+        }
+        if i % 3 == 0 {
+            pose.left_eye = Some(angle());
+            pose.right_eye = Some(angle());
+        }
+        poses.push(pose);
+    }
+    let rotation = |r: Option<Rotation>| match r {
+        Some(r) => serde_json::json!({"yaw": r.yaw, "pitch": r.pitch, "roll": r.roll}),
+        None => serde_json::Value::Null,
+    };
+    let cases: Vec<String> = poses
+        .iter()
+        .map(|pose| {
+            let frame = mapping::frame(pose, 0, 0);
+            let mask: Vec<u8> = frame.mask.iter().collect();
+            let values: Vec<i32> = mask.iter().map(|&n| frame.values[usize::from(n) - 1]).collect();
+            let pose_json = serde_json::json!({
+                "weights": pose.weights.to_vec(),
+                "head": rotation(pose.head),
+                "leftEye": rotation(pose.left_eye),
+                "rightEye": rotation(pose.right_eye),
+            });
+            serde_json::json!({"pose": pose_json, "mask": mask, "values": values}).to_string()
+        })
+        .collect();
+    format!("{{\"table\":{},\n\"cases\":[\n{}\n]}}\n", facecast_server::arkit_table::json(), cases.join(",\n"))
+}
+
 /// The `.fap` text fap-codec writes for the frames a stream file decodes to (what the studio's
 /// `fap-text.js` must write for the same frames).
 fn fap_text(fcs: &[u8]) -> String {
@@ -260,6 +323,7 @@ fn the_committed_vectors_are_what_rust_writes_now() {
     wrong.extend(check("deform-synthetic.basis", &basis, bless));
     wrong.extend(check("deform-synthetic.json", json.as_bytes(), bless));
     wrong.extend(check("ratio-pngs.json", ratio_png_vector().as_bytes(), bless));
+    wrong.extend(check("arkit.json", arkit_vector().as_bytes(), bless));
     assert!(
         wrong.is_empty(),
         "clients/web/test/vectors is not what the codec and engine write now: {}\n\

@@ -31,6 +31,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/metrics", get(metrics))
         .route("/api/rooms", get(list_rooms).post(create_room))
         .route("/api/faps", get(fap_table))
+        .route("/api/arkit", get(arkit_table))
         .route("/api/models", get(list_models))
         .route("/api/models/{model}", get(model_summary))
         .route("/api/models/{model}/{asset}", get(model_asset))
@@ -51,6 +52,12 @@ async fn metrics(State(app): State<Arc<AppState>>) -> Response {
 
 async fn list_rooms(State(app): State<Arc<AppState>>) -> Response {
     Json(app.rooms.list_public()).into_response()
+}
+
+async fn arkit_table() -> Response {
+    static TABLE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let json = TABLE.get_or_init(crate::arkit_table::json).clone();
+    ([(header::CONTENT_TYPE, "application/json")], json).into_response()
 }
 
 async fn fap_table() -> Response {

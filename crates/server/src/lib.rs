@@ -38,12 +38,15 @@
 //! - [`model_assets`]: the face models' assets for viewers (`GET /api/models/...`): basis, mesh,
 //!   texture, and a JSON summary.
 //! - [`metrics`]: the counters and their Prometheus text.
+//! - [`fap_table`] and [`arkit_table`]: `GET /api/faps` (the FAP table for pages that build
+//!   controls) and `GET /api/arkit` (face-capture's ARKit → FAP mapping for pages that map).
 //! - [`demo`]: the `demo` room and its three built-in participants.
 //!
 //! **Invariant:** only this crate knows sockets; the codec below it knows no tokio.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod arkit_table;
 pub mod auth;
 pub mod config;
 pub mod demo;

@@ -42,6 +42,7 @@ pub static FILES: &[WebFile] = web_files![
     ("studio.html", HTML),
     ("css/studio.css", "text/css; charset=utf-8"),
     ("css/viewer.css", "text/css; charset=utf-8"),
+    ("js/arkit.js", JS),
     ("js/deform.js", JS),
     ("js/face.js", JS),
     ("js/fap-text.js", JS),
