@@ -1,5 +1,6 @@
 //! The command line: clap definitions and dispatch.
 
+pub mod bridge;
 mod face_arg;
 pub mod fap;
 pub mod model;
@@ -21,7 +22,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Read, convert and compare FAP files (.fap text, .fba MPEG-4 bitstream, .fcs stream file).
+    /// Read, convert and compare FAP files (.fap text, .fba MPEG-4 bitstream, .fcs stream file, Live
+    /// Link Face CSV takes).
     #[command(subcommand)]
     Fap(fap::FapCommand),
     /// Draw a FAP file on a face: a PNG, an animated GIF or WebP, or a folder of PNGs.
@@ -41,6 +43,9 @@ enum Command {
     /// Load-test a server: rooms of participants publishing a file and viewers, measuring
     /// latency, delivered vs expected frames and bytes per viewer (loopback only by default).
     Loadtest(server::loadtest::LoadtestArgs),
+    /// Publish a face tracker's UDP stream to a room: Live Link Face (iPhone) or a VMC sender.
+    #[command(subcommand)]
+    Bridge(bridge::BridgeCommand),
 }
 
 /// Runs the parsed command; `Err` is a one-line message for stderr (exit code 2).
@@ -54,5 +59,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Send(args) => server::send::run(args),
         Command::View(args) => server::view::run(args),
         Command::Loadtest(args) => server::loadtest::run(args),
+        Command::Bridge(cmd) => bridge::run(cmd),
     }
 }
