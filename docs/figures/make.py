@@ -3,7 +3,9 @@
 `cargo build --release`. Each figure is `facecast render --compare` (without PERIs on the left, with
 them on the right) of a .fap file here, frames stacked top to bottom; `smile-turn.png` compares
 front-only PERIs (the face with its side views taken out) with the front + side blend instead. The
-zoomed rows are 2x crops of the same renders. Needs Pillow (only to stack and crop the renders)."""
+zoomed rows are 2x crops of the same renders. `livelink-take.png` is frames of the real Live Link
+Face takes in `../shared/samples/arkit/` (converted by `facecast fap convert`), side by side. Needs
+Pillow (only to stack and crop the renders)."""
 
 import json
 import shutil
@@ -55,6 +57,37 @@ def side_by_side(a: Image.Image, b: Image.Image) -> Image.Image:
     return out
 
 
+TAKES = ROOT.parent / "shared" / "samples" / "arkit"
+# (take, frame, what it shows): a smile, talking, a blink, the widest jaw, a funnel.
+TAKE_FRAMES = [
+    ("S07-001", 420, "smile"),
+    ("S07-001", 441, "talking"),
+    ("S07-001", 1130, "blink"),
+    ("apfel", 890, "jaw open"),
+    ("apfel", 1465, "funnel"),
+]
+
+
+def live_link_take(tmp: Path) -> None:
+    if not TAKES.is_dir():
+        print(f"{TAKES} is absent: livelink-take.png is not re-made")
+        return
+    panels = []
+    for take, frame, _ in TAKE_FRAMES:
+        fap = tmp / f"{take}.fap"
+        if not fap.exists():
+            subprocess.run([str(FACECAST), "fap", "convert", str(TAKES / f"{take}.csv"), str(fap)], check=True,
+                           stdout=subprocess.DEVNULL)
+        out = tmp / f"{take}-{frame}.png"
+        subprocess.run([str(FACECAST), "render", str(fap), "--frame", str(frame), "--size", str(SIZE), "--out",
+                        str(out)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        panels.append(Image.open(out).convert("RGB"))
+    row = panels[0]
+    for p in panels[1:]:
+        row = side_by_side(row, p)
+    stack([row], HERE / "livelink-take.png")
+
+
 def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     try:
@@ -76,6 +109,7 @@ def main() -> None:
         both = render("smile-turn.fap", tmp / "turn-both")
         rows = [side_by_side(f, b) for f, b in zip(front, both)]
         stack(rows + [zoom(rows[1], (0.3, 0.45, 0.75, 0.8))], HERE / "smile-turn.png")
+        live_link_take(tmp)
     finally:
         shutil.rmtree(tmp)
 
