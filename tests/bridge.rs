@@ -204,8 +204,16 @@ fn live_link(subject: &str, number: i32, pose: Option<ArkitPose>) -> Vec<u8> {
     })
 }
 
-/// Live Link Face packets of the take become exactly the mapped frames; another subject's
-/// packets and garbage are counted and dropped; SIGTERM leaves with a summary.
+/// `facecast view` collecting the bridge's stream into a `.fap` file until it leaves.
+fn view_to_file(url: &str, room: &str, stream: &str, out: &Path) -> Child {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_facecast"));
+    cmd.args(["view", "--url", url, "--room", room, "--stream", stream, "--out"]).arg(out);
+    Child(cmd.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap())
+}
+
+/// Live Link Face packets of the take become exactly the mapped frames, for a viewer of the
+/// library and for `facecast view` alike; another subject's packets and garbage are counted and
+/// dropped; SIGTERM leaves with a summary.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn live_link_packets_become_the_mapped_frames() {
     let Some(poses) = take_poses(150) else { return };
@@ -213,6 +221,20 @@ async fn live_link_packets_become_the_mapped_frames() {
     let room = create_room(&server.url, Some("phone"), false).await.unwrap();
     let mut frames = collect(ViewerClient::connect(&server.url, "phone", None).await.unwrap());
     let mut bridge = Bridge::start("livelink", &server.url, "phone", &room.token, &[]).await;
+    let viewed = temp_file("livelink-viewed.fap");
+    let mut view = view_to_file(&server.url, "phone", "livelink", &viewed);
+    // `view` has joined once the room lists a second viewer.
+    within("facecast view joins", async {
+        loop {
+            let (_, rooms) = facecast_client::http::request(&server.url, "GET", "/api/rooms", "").await.unwrap();
+            let rooms: serde_json::Value = serde_json::from_str(&rooms).unwrap();
+            if rooms.as_array().unwrap().iter().any(|r| r["room"] == "phone" && r["viewers"] == 2) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
     let started = Instant::now();
     let udp = UdpSocket::bind("127.0.0.1:0").await.unwrap();
 
@@ -274,6 +296,23 @@ async fn live_link_packets_become_the_mapped_frames() {
     assert!(stderr.contains("following subject \"iPhone\""), "{stderr}");
     let summary = stderr.lines().last().unwrap();
     assert!(summary.contains("170 datagrams") && summary.contains("latency p50"), "{summary}");
+
+    // `facecast view` wrote the same faces, in order, when the bridge left.
+    let status = within("facecast view exits", async {
+        loop {
+            if let Some(status) = view.0.try_wait().unwrap() {
+                return status;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    assert!(status.success(), "facecast view: {status}");
+    let file = fap_codec::text::parse(&std::fs::read(&viewed).unwrap(), &Default::default()).unwrap();
+    assert_eq!(file.frames.len(), received.len(), "facecast view got every frame");
+    for (got, (_, want)) in file.frames.iter().zip(&received) {
+        assert!(same(got, want), "facecast view's frame {} differs", got.number);
+    }
     server.stop().await;
 }
 
