@@ -556,7 +556,10 @@ async fn frames_above_the_rate_cap_are_dropped() {
     let server = TestServer::start(Limits { max_fps: 10, ..Limits::default() }).await;
     let room = create_room(&server.url, Some("capped"), false).await.unwrap();
     let mut viewer = ViewerClient::connect(&server.url, "capped", None).await.unwrap();
-    let mut ada = ParticipantClient::connect(&server.url, "capped", "ada", &room.token, None, FPS).await.unwrap();
+    // A stream declaring 10 frames a second (a declared rate above `max_fps` is refused) that
+    // sends them far faster.
+    let fps = FrameRate::per_second(10);
+    let mut ada = ParticipantClient::connect(&server.url, "capped", "ada", &room.token, None, fps).await.unwrap();
     let id = own_stream(&ada);
     let frames = clip(Clip::Talker, 0..40);
     for f in &frames {

@@ -117,7 +117,10 @@ async fn a_publish_session_is_recorded_as_it_was_sent() {
     let files = recordings(&dir);
     assert_eq!(files.len(), 1, "{files:?}");
     let file_name = files[0].file_name().unwrap().to_str().unwrap().to_owned();
-    assert!(file_name.starts_with("standup--ada--") && file_name.ends_with("Z.fcs"), "{file_name}");
+    // `standup--ada--YYYYMMDDTHHMMSSZ--` and 64 random bits in hex.
+    let random = file_name.strip_suffix(".fcs").and_then(|n| n.rsplit_once("Z--")).map(|(_, r)| r);
+    assert!(file_name.starts_with("standup--ada--"), "{file_name}");
+    assert!(random.is_some_and(|r| r.len() == 16 && r.bytes().all(|c| c.is_ascii_hexdigit())), "{file_name}");
     let recorded = decode_file(&std::fs::read(&files[0]).unwrap()).unwrap();
     assert_eq!(recorded.name, "standup/ada");
     assert_eq!(recorded.fps, FPS);
@@ -236,18 +239,19 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
     let inspect = facecast().args(["fap", "inspect"]).arg(&files[0]).output().unwrap();
     assert!(inspect.status.success(), "fap inspect: {}", String::from_utf8_lossy(&inspect.stderr));
 
-    // Replay it into a room of a fresh (in-process) server that records into the same folder.
+    // Replay it into the same room of a fresh (in-process) server that records into the same
+    // folder (a room's token replays only that room's recordings).
     let server = TestServer::start(Some(&dir), None).await;
-    let room = create_room(&server.url, Some("again"), false).await.unwrap();
-    let mut viewer = ViewerClient::connect(&server.url, "again", None).await.unwrap();
+    let room = create_room(&server.url, Some("kill"), false).await.unwrap();
+    let mut viewer = ViewerClient::connect(&server.url, "kill", None).await.unwrap();
     let file = files[0].file_name().unwrap().to_str().unwrap();
-    let answer = start_replay(&server.url, "again", &room.token, file, Some("ghost"), false).await.unwrap();
+    let answer = start_replay(&server.url, "kill", &room.token, file, Some("ghost"), false).await.unwrap();
     assert_eq!(answer["frames"], got.len());
     assert_eq!(answer["fps"], "25/1");
     let replayed = frames_named(&mut viewer, "ghost", got.len()).await;
     assert_eq!(replayed, got);
 
-    let answer = start_replay(&server.url, "again", &room.token, file, Some("loop"), true).await.unwrap();
+    let answer = start_replay(&server.url, "kill", &room.token, file, Some("loop"), true).await.unwrap();
     assert_eq!(answer["loop"], true);
     let looped = frames_named(&mut viewer, "loop", got.len() + 3).await;
     assert_eq!(looped[..got.len()], got[..]);
@@ -272,7 +276,7 @@ async fn replay_file_names_cannot_escape_the_record_folder() {
     std::fs::write(base.join("outside.fcs"), &clip).unwrap();
     std::fs::write(dir.join("inside.fcs"), &clip).unwrap();
     #[cfg(unix)]
-    std::os::unix::fs::symlink(base.join("outside.fcs"), dir.join("link.fcs")).unwrap();
+    std::os::unix::fs::symlink(base.join("outside.fcs"), dir.join("r--link.fcs")).unwrap();
     let server = TestServer::start(Some(&dir), Some("admin-secret")).await;
     let room = create_room_as_admin(&server.url, "r").await;
     let post = |file: &str, token: &str| {
@@ -287,7 +291,7 @@ async fn replay_file_names_cannot_escape_the_record_folder() {
         ("sub/../../outside.fcs", "expected a file name in the record folder, not a path"),
     ];
     if cfg!(unix) {
-        cases.push(("link.fcs", "it links to a file outside the record folder"));
+        cases.push(("r--link.fcs", "it links to a file outside the record folder"));
     }
     for (file, why) in cases {
         let (status, body) = post(file, &room).await;
@@ -296,7 +300,7 @@ async fn replay_file_names_cannot_escape_the_record_folder() {
         assert_eq!(answer["code"], "bad_file", "{file}: {body}");
         assert_eq!(answer["message"], format!("room r: file '{file}': {why}"), "{file}");
     }
-    let (status, body) = post("absent.fcs", &room).await;
+    let (status, body) = post("r--absent.fcs", &room).await;
     assert_eq!((status, body.contains("no_file")), (404, true), "{body}");
     let (status, body) = post("inside.fcs", "wrong").await;
     assert_eq!((status, body.contains("bad_token")), (401, true), "{body}");

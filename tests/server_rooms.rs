@@ -134,11 +134,14 @@ fn temp_dir(name: &str) -> PathBuf {
 async fn a_looping_replay_stops_when_its_participant_is_removed() {
     let dir = temp_dir("replay");
     let frames: Vec<FapFrame> = (0..10).map(|n| Clip::Talker.frame(n)).collect();
-    std::fs::write(dir.join("talk.fcs"), encode_file("talk", FPS, &frames, WireOptions::default()).unwrap()).unwrap();
+    // A recording of room `show` (named and headed as the server names its own): a room's token
+    // replays only that room's recordings.
+    let file = encode_file("show/talk", FPS, &frames, WireOptions::default()).unwrap();
+    std::fs::write(dir.join("show--talk.fcs"), file).unwrap();
     let server = server(Limits::default(), Some(&dir)).await;
     let room = create_room(&server.url, Some("show"), false).await.unwrap();
     let mut viewer = ViewerClient::connect(&server.url, "show", None).await.unwrap();
-    start_replay(&server.url, "show", &room.token, "talk.fcs", Some("ghost"), true).await.unwrap();
+    start_replay(&server.url, "show", &room.token, "show--talk.fcs", Some("ghost"), true).await.unwrap();
     assert!(matches!(next_control(&mut viewer).await, Event::Joined(info) if info.name == "ghost"));
     let running = || server.metrics.replays_running.load(std::sync::atomic::Ordering::Relaxed);
     assert_eq!(running(), 1);

@@ -105,6 +105,9 @@ pub struct Limits {
     pub max_recording_bytes: u64,
     /// A recording stops (the session goes on) after this many seconds.
     pub max_recording_secs: u64,
+    /// Recordings being written at once, all rooms together; a publisher beyond it goes
+    /// unrecorded (a recording is open from its first packet to the session's end).
+    pub max_recordings: usize,
     /// Recordings larger than this are not replayed (a replay reads its file into memory).
     pub max_replay_file_bytes: u64,
     /// Replays playing at once, all rooms together.
@@ -143,6 +146,7 @@ impl Default for Limits {
             jpeg_quality: 85,
             max_recording_bytes: 256 * 1024 * 1024,
             max_recording_secs: 4 * 3600,
+            max_recordings: 64,
             max_replay_file_bytes: 64 * 1024 * 1024,
             max_replays: 16,
             empty_room_ttl_ms: 600_000,

@@ -45,8 +45,9 @@ pub fn router(state: Arc<AppState>) -> Router {
 }
 
 async fn metrics(State(app): State<Arc<AppState>>) -> Response {
-    let high_water = app.rooms.all().iter().map(|r| r.queue_stats().0).max().unwrap_or(0);
-    let text = app.metrics.render(app.rooms.len(), high_water);
+    let (high_water, dropped) =
+        app.rooms.all().iter().map(|r| r.queue_stats()).fold((0, 0), |(hw, d), (h, n)| (hw.max(h), d + n));
+    let text = app.metrics.render(app.rooms.len(), high_water, dropped);
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response()
 }
 
@@ -181,19 +182,20 @@ fn bearer(headers: &HeaderMap) -> Option<&str> {
     headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok()).and_then(|v| v.strip_prefix("Bearer "))
 }
 
+/// Whether the request's bearer token is the admin token (one is configured).
+fn is_admin(app: &AppState, headers: &HeaderMap) -> bool {
+    let offered = bearer(headers);
+    let admin = app.config.admin_token.as_ref();
+    admin.is_some_and(|a| offered.is_some_and(|t| crate::auth::Token::from_secret(a.clone()).matches(t)))
+}
+
 /// The room called `room`, if the request's bearer token is its join token or the admin token;
 /// `doing` says what needs it, for the refusal.
 fn owned_room(app: &AppState, headers: &HeaderMap, room: &str, doing: &str) -> Result<Arc<Room>, Response> {
     let Some(room) = app.rooms.get(room) else {
         return Err(json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")));
     };
-    let offered = bearer(headers);
-    let admin = app
-        .config
-        .admin_token
-        .as_ref()
-        .is_some_and(|a| offered.is_some_and(|t| crate::auth::Token::from_secret(a.clone()).matches(t)));
-    if !admin && !room.check_join_token(offered) {
+    if !is_admin(app, headers) && !room.check_join_token(bearer(headers)) {
         let message = format!("room {}: {doing} needs the room's join token (or the admin token)", room.name());
         return Err(json_error(StatusCode::UNAUTHORIZED, "bad_token", message));
     }
@@ -235,7 +237,7 @@ async fn remove_participant(
 }
 
 /// `POST /api/rooms/{room}/replay`: the room's join token (or the admin token) as a bearer token,
-/// and a [`replay::ReplayRequest`].
+/// and a [`replay::ReplayRequest`]. Only the admin token replays another room's recording.
 async fn start_replay(
     State(app): State<Arc<AppState>>,
     Path(room): Path<String>,
@@ -250,7 +252,7 @@ async fn start_replay(
         Ok(r) => r,
         Err(e) => return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}")),
     };
-    match replay::start(&app, &room, request).await {
+    match replay::start(&app, &room, request, is_admin(&app, &headers)).await {
         Ok(started) => (StatusCode::ACCEPTED, Json(started)).into_response(),
         Err(e) => {
             let status = match &e {
@@ -258,7 +260,9 @@ async fn start_replay(
                 replay::ReplayError::BadFile { .. }
                 | replay::ReplayError::BadName(_)
                 | replay::ReplayError::Empty { .. }
-                | replay::ReplayError::Read(_) => StatusCode::BAD_REQUEST,
+                | replay::ReplayError::BadRate { .. }
+                | replay::ReplayError::Read { .. } => StatusCode::BAD_REQUEST,
+                replay::ReplayError::OtherRoom { .. } => StatusCode::FORBIDDEN,
                 replay::ReplayError::NotFound { .. } => StatusCode::NOT_FOUND,
                 replay::ReplayError::Join(crate::room::JoinError::NameTaken { .. }) => StatusCode::CONFLICT,
                 replay::ReplayError::TooMany(_) | replay::ReplayError::Join(_) => StatusCode::SERVICE_UNAVAILABLE,

@@ -28,6 +28,15 @@ pub enum InputError {
         /// The parser's error, at line:column of the concatenated chunks.
         error: TextError,
     },
+    /// A key packet or `.fap` header declaring a frame rate outside [`rate_in_bounds`].
+    BadRate {
+        /// Where: room, participant.
+        at: String,
+        /// The rate declared.
+        fps: FrameRate,
+        /// The server's `limits.max_fps`.
+        max_fps: u32,
+    },
     /// A FAP value outside the range the FAP table gives it.
     OutOfRange {
         /// Where: room, participant.
@@ -51,13 +60,14 @@ impl InputError {
         match self {
             InputError::Packet { .. } => "bad_frame",
             InputError::Text { .. } => "bad_text",
+            InputError::BadRate { .. } => "bad_rate",
             InputError::OutOfRange { .. } => "out_of_range",
         }
     }
 
     /// Whether the publisher must send a key packet next.
     pub fn needs_key(&self) -> bool {
-        matches!(self, InputError::Packet { .. })
+        matches!(self, InputError::Packet { .. } | InputError::BadRate { .. })
     }
 }
 
@@ -66,6 +76,7 @@ impl fmt::Display for InputError {
         match self {
             InputError::Packet { at, error } => write!(f, "{at}: message {}: {error}", error.packet),
             InputError::Text { at, error } => write!(f, "{at}: .fap text line {error}"),
+            InputError::BadRate { at, fps, max_fps } => write!(f, "{at}: {}", rate_error(*fps, *max_fps)),
             InputError::OutOfRange { at, frame, fap, name, value, limit } => {
                 write!(f, "{at}: frame {frame}: FAP{fap} ({name}) = {value} is outside -{limit}..={limit}")
             }
@@ -74,6 +85,26 @@ impl fmt::Display for InputError {
 }
 
 impl std::error::Error for InputError {}
+
+/// The slowest rate a stream (or a recording replayed) may declare: one frame an hour.
+pub const MIN_FPS: FrameRate = FrameRate { numerator: 1, denominator: 3600 };
+
+/// Whether `fps` lies within [`MIN_FPS`] and `max_fps` frames a second (both included). A
+/// publisher's key packet or `.fap` header declaring a rate outside is refused (`bad_rate`), and
+/// a recording at such a rate is not replayed: a rate far above the cap would pace a replay at
+/// no interval at all, one far below would hold a replay's slot for ever.
+pub fn rate_in_bounds(fps: FrameRate, max_fps: u32) -> bool {
+    let (n, d) = (u64::from(fps.numerator), u64::from(fps.denominator));
+    n > 0 && d > 0 && n <= u64::from(max_fps) * d && n * u64::from(MIN_FPS.denominator) >= d
+}
+
+/// Why `fps` is refused, for messages.
+pub fn rate_error(fps: FrameRate, max_fps: u32) -> String {
+    format!(
+        "frame rate {}/{} is outside {}/{} to {max_fps}/1 frames per second",
+        fps.numerator, fps.denominator, MIN_FPS.numerator, MIN_FPS.denominator
+    )
+}
 
 /// The range limits are the codec's: what a standard FBA stream can carry.
 pub use fap_codec::{FBA_WIDEST_RANGE_STEPS, fap_limit};
@@ -97,6 +128,7 @@ pub struct Ingest {
     wire: WireDecoder,
     packets: u64,
     text: Option<TextDecoder>,
+    max_fps: u32,
     rate: RateCap,
     bad: BadMessageWindow,
 }
@@ -109,6 +141,7 @@ impl Ingest {
             wire: WireDecoder::new(),
             packets: 0,
             text: None,
+            max_fps,
             rate: RateCap::new(max_fps),
             bad: BadMessageWindow::new(max_bad, bad_window),
         }
@@ -125,6 +158,9 @@ impl Ingest {
         };
         let frame = decoded.map_err(error)?;
         let fps = self.wire.fps().unwrap_or(FrameRate::per_second(25));
+        if !rate_in_bounds(fps, self.max_fps) {
+            return Err(InputError::BadRate { at: self.at.clone(), fps, max_fps: self.max_fps });
+        }
         check_ranges(&self.at, &frame)?;
         Ok((frame, fps))
     }
@@ -137,6 +173,12 @@ impl Ingest {
         let fps = decoder.header().map(|h| h.fps).unwrap_or(FrameRate::per_second(25));
         let mut frames = Vec::new();
         let mut first_error = fed.err().map(|error| InputError::Text { at: self.at.clone(), error });
+        if decoder.header().is_some() && !rate_in_bounds(fps, self.max_fps) {
+            // Nothing of this stream is published; every chunk is refused.
+            while decoder.next_frame().is_some() {}
+            let error = InputError::BadRate { at: self.at.clone(), fps, max_fps: self.max_fps };
+            return (frames, first_error.or(Some(error)));
+        }
         while let Some(frame) = decoder.next_frame() {
             match check_ranges(&self.at, &frame) {
                 Ok(()) => frames.push((frame, fps)),
@@ -243,6 +285,30 @@ mod tests {
         let mut fresh = Ingest::new("demo", "ada", 25, 3, Duration::from_secs(10));
         let delta = enc.encode(&f).unwrap();
         assert_eq!(fresh.packet(&delta).unwrap_err().code(), "bad_frame", "a delta before any key packet");
+    }
+
+    #[test]
+    fn declared_rates_are_bounded() {
+        assert!(rate_in_bounds(FrameRate::per_second(100), 100));
+        assert!(rate_in_bounds(MIN_FPS, 100));
+        assert!(rate_in_bounds(FrameRate { numerator: 30_000, denominator: 1001 }, 30));
+        for fps in [
+            FrameRate::per_second(101),
+            FrameRate { numerator: u32::MAX, denominator: 1 },
+            FrameRate { numerator: 1, denominator: 3601 },
+            FrameRate { numerator: 0, denominator: 1 },
+        ] {
+            assert!(!rate_in_bounds(fps, 100), "{fps:?}");
+        }
+        let mut ingest = Ingest::new("demo", "ada", 100, 3, Duration::from_secs(10));
+        let fps = FrameRate { numerator: u32::MAX, denominator: 1 };
+        let mut enc = WireEncoder::new(fps, WireOptions::default()).unwrap();
+        let e = ingest.packet(&enc.encode(&FapFrame::default()).unwrap()).unwrap_err();
+        assert_eq!((e.code(), e.needs_key()), ("bad_rate", true));
+        assert_eq!(
+            e.to_string(),
+            "room demo, stream ada: frame rate 4294967295/1 is outside 1/3600 to 100/1 frames per second"
+        );
     }
 
     #[test]

@@ -31,8 +31,16 @@ pub struct Metrics {
     pub bytes_sent: AtomicU64,
     /// Writes to sockets (one carries every message that was ready).
     pub socket_writes: AtomicU64,
-    /// Data packets receivers skipped because their queue overflowed.
+    /// Overflows of receivers' queues (each drops every data message the queue held), exported
+    /// as `receiver_queue_overflows_total`. The packets dropped are counted by the queues
+    /// themselves: see [`Metrics::render`].
     pub packets_dropped: AtomicU64,
+    /// Data messages dropped by the queues of receivers that have left (those of receivers still
+    /// there are added at each scrape).
+    pub packets_dropped_by_departed: AtomicU64,
+    /// The highest `packets_dropped_total` exported, so that it never goes down (a receiver
+    /// leaving a room no longer listed, say).
+    packets_dropped_exported: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
     pub sockets_closed_by_policy: AtomicU64,
     /// Renderers (a stream drawn with one setting for its viewers) running now.
@@ -45,6 +53,8 @@ pub struct Metrics {
     pub recordings_open: AtomicU64,
     /// Packets a recording skipped because its writer fell behind.
     pub recording_packets_dropped: AtomicU64,
+    /// Recordings not made because `max_recordings` were being written.
+    pub recordings_refused: AtomicU64,
     /// Replays playing now.
     pub replays_running: AtomicU64,
 }
@@ -60,10 +70,14 @@ pub(crate) fn dec(counter: &AtomicU64) {
 }
 
 impl Metrics {
-    /// The Prometheus text exposition, with what the rooms know added: how many there are, and
-    /// the longest data queue any of their receivers has had.
-    pub fn render(&self, rooms: usize, queue_high_water: usize) -> String {
-        let rows: [(&str, &str, &str, &AtomicU64); 20] = [
+    /// The Prometheus text exposition, with what the rooms know added: how many there are, the
+    /// longest data queue any of their receivers has had, and the data messages their receivers'
+    /// queues have dropped (`live_dropped`; with those of departed receivers, this is
+    /// `packets_dropped_total`).
+    pub fn render(&self, rooms: usize, queue_high_water: usize, live_dropped: u64) -> String {
+        let total = self.packets_dropped_by_departed.load(Ordering::Relaxed) + live_dropped;
+        let dropped = AtomicU64::new(self.packets_dropped_exported.fetch_max(total, Ordering::Relaxed).max(total));
+        let rows: [(&str, &str, &str, &AtomicU64); 22] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -76,7 +90,8 @@ impl Metrics {
             ("packets_sent_total", "counter", "data messages written to sockets", &self.packets_sent),
             ("bytes_sent_total", "counter", "bytes of data messages written", &self.bytes_sent),
             ("socket_writes_total", "counter", "writes of ready messages to sockets", &self.socket_writes),
-            ("packets_dropped_total", "counter", "packets skipped by overflowing receivers", &self.packets_dropped),
+            ("packets_dropped_total", "counter", "data messages receivers' queues dropped", &dropped),
+            ("receiver_queue_overflows_total", "counter", "overflows of receivers' queues", &self.packets_dropped),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
             ("renderers", "gauge", "renderers running", &self.renderers),
             ("frames_rendered_total", "counter", "frames drawn for frame viewers", &self.frames_rendered),
@@ -88,6 +103,7 @@ impl Metrics {
                 "packets recordings skipped",
                 &self.recording_packets_dropped,
             ),
+            ("recordings_refused_total", "counter", "recordings refused by max_recordings", &self.recordings_refused),
             ("replays_running", "gauge", "recorded files being replayed", &self.replays_running),
         ];
         let mut out = String::new();

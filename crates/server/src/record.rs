@@ -7,7 +7,7 @@
 //! room for a key packet and waits for it, as a slow receiver does.
 //!
 //! **Durability.** The writer collects whole packets (each behind its length) and writes them with
-//! one `write` call at least once a second ([`FLUSH_INTERVAL`]), at the session's end and when the
+//! one `write` call at least every 500 ms ([`FLUSH_INTERVAL`]), at the session's end and when the
 //! server shuts down; the writes run on tokio's blocking pool, never on the async threads. What
 //! has been written is in the kernel's page cache, so a server killed with SIGKILL leaves a file
 //! that decodes up to the last flush. A write is never started with part of a packet; the one
@@ -16,9 +16,13 @@
 //! a truncated last packet is the end of the recording ([`read_recording`]). The file is
 //! `fsync`ed when the session ends; a power cut may lose the last few seconds before that.
 //!
+//! **Files.** A file is made when the stream's first packet comes, not before: a session that
+//! publishes nothing leaves nothing. At most `limits.max_recordings` recordings are written at
+//! once (all rooms); a stream that starts beyond that goes unrecorded (`recordings_refused_total`).
 //! File names are made here from the room and stream names (already restricted to letters,
-//! digits, `-`, `_` and `.`, and sanitised again) and the start time in UTC, never from a path a
-//! client gave: `ROOM--NAME--20261213T155434Z.fcs` (a `-2`, `-3`, … suffix if taken).
+//! digits, `-`, `_` and `.`, and sanitised again), the start time in UTC and 64 random bits, never
+//! from a path a client gave: `ROOM--NAME--20261213T155434Z--0123456789abcdef.fcs`, so that
+//! nobody can guess another session's file name.
 
 use std::fmt;
 use std::io::Write;
@@ -34,6 +38,7 @@ use crate::config::Limits;
 use crate::metrics::{self, Metrics};
 use crate::shutdown::Shutdown;
 use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 /// The writer writes what it has at least this often.
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
@@ -75,10 +80,21 @@ pub enum RecordError {
 impl fmt::Display for RecordError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            RecordError::Io { path, doing, error } => write!(f, "{}: cannot {doing}: {error}", path.display()),
-            RecordError::Decode { path, error } => write!(f, "{}: {error}", path.display()),
-            RecordError::TooLarge { path, size, limit } => {
-                write!(f, "{}: {size} bytes; recordings above {limit} bytes are not replayed", path.display())
+            RecordError::Io { path, .. } | RecordError::Decode { path, .. } | RecordError::TooLarge { path, .. } => {
+                write!(f, "{}: {}", path.display(), self.cause())
+            }
+        }
+    }
+}
+
+impl RecordError {
+    /// What went wrong, without the path (for answers to clients, who named only a file).
+    pub fn cause(&self) -> String {
+        match self {
+            RecordError::Io { doing, error, .. } => format!("cannot {doing}: {error}"),
+            RecordError::Decode { error, .. } => error.to_string(),
+            RecordError::TooLarge { size, limit, .. } => {
+                format!("{size} bytes; recordings above {limit} bytes are not replayed")
             }
         }
     }
@@ -161,52 +177,67 @@ impl RecordSink {
     }
 }
 
-/// Starts recording the stream `name` of room `room` into a new file in `dir` (made if absent).
-/// Returns the sink for the room and the file's path; the writer task runs until the sink is
-/// dropped (the session's end) or a limit of `limits` is reached, holding `shutdown` so that the
-/// server's graceful shutdown waits for its last write.
-pub async fn start(
+/// Starts recording the stream `name` of room `room` into a new file in `dir` (made if absent),
+/// made when the first packet comes. Returns the sink for the room; the writer task runs until the
+/// sink is dropped (the session's end) or a limit of `limits` is reached, holding `shutdown` so
+/// that the server's graceful shutdown waits for its last write.
+pub fn start(
     dir: &Path,
     room: &str,
     name: &str,
     limits: &Limits,
     metrics: Arc<Metrics>,
     shutdown: Shutdown,
-) -> Result<(RecordSink, PathBuf), RecordError> {
-    let base = format!("{}--{}--{}", sanitize(room), sanitize(name), utc_stamp(SystemTime::now()));
-    let dir = dir.to_owned();
-    let header_name = format!("{room}/{name}");
-    let (file, path, header_len) =
-        tokio::task::spawn_blocking(move || create_file(&dir, &base, &header_name))
-            .await
-            .map_err(|e| RecordError::Io { path: PathBuf::new(), doing: "create a recording", error: e.into() })??;
+) -> RecordSink {
     let (tx, rx) = mpsc::channel(QUEUE_PACKETS);
     let writer = Writer {
-        file: Some(file),
-        path: path.clone(),
-        // The limit is on the whole file, header included.
-        written: header_len,
+        dir: dir.to_owned(),
+        room: room.to_owned(),
+        name: name.to_owned(),
+        file: None,
+        path: PathBuf::new(),
+        written: 0,
         max_bytes: limits.max_recording_bytes,
         max_duration: Duration::from_secs(limits.max_recording_secs),
+        max_recordings: limits.max_recordings,
         metrics: metrics.clone(),
     };
-    metrics::inc(&metrics.recordings_open);
     tokio::spawn(writer.run(rx, shutdown));
-    Ok((RecordSink { tx, awaiting_key: true, metrics }, path))
+    RecordSink { tx, awaiting_key: true, metrics }
 }
 
-/// Creates `dir/base.fcs` (or `base-2.fcs`, …) without overwriting anything, with its header.
-fn create_file(dir: &Path, base: &str, header_name: &str) -> Result<(std::fs::File, PathBuf, u64), RecordError> {
+/// 64 random bits as 16 lowercase hex digits.
+fn random_hex() -> Result<String, std::io::Error> {
+    let mut bytes = [0u8; 8];
+    getrandom::fill(&mut bytes)
+        .map_err(|e| std::io::Error::other(format!("the system's random source failed: {e}")))?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The name of a new recording of stream `name` in room `room`, started at `time`.
+pub fn file_name(room: &str, name: &str, time: SystemTime) -> Result<String, std::io::Error> {
+    Ok(format!("{}--{}--{}--{}.fcs", sanitize(room), sanitize(name), utc_stamp(time), random_hex()?))
+}
+
+/// Creates a new recording of `room/name` in `dir` without overwriting anything, with its header.
+fn create_file(dir: &Path, room: &str, name: &str) -> Result<(std::fs::File, PathBuf, u64), RecordError> {
     std::fs::create_dir_all(dir).map_err(|error| RecordError::Io {
         path: dir.to_owned(),
         doing: "create the record folder",
         error,
     })?;
+    let header_name = format!("{room}/{name}");
     let mut header = MAGIC.to_vec();
     put_varint(&mut header, header_name.len() as u64);
     header.extend_from_slice(header_name.as_bytes());
-    for n in 1..1000u32 {
-        let file_name = if n == 1 { format!("{base}.fcs") } else { format!("{base}-{n}.fcs") };
+    let mut last = None;
+    // 64 random bits: a clash is next to impossible, but never overwrite.
+    for _ in 0..4 {
+        let file_name = file_name(room, name, SystemTime::now()).map_err(|error| RecordError::Io {
+            path: dir.to_owned(),
+            doing: "name a recording",
+            error,
+        })?;
         let path = dir.join(file_name);
         match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
             Ok(mut file) => {
@@ -217,34 +248,94 @@ fn create_file(dir: &Path, base: &str, header_name: &str) -> Result<(std::fs::Fi
                 })?;
                 return Ok((file, path, header.len() as u64));
             }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(error) if error.kind() == std::io::ErrorKind::AlreadyExists => last = Some((path, error)),
             Err(error) => return Err(RecordError::Io { path, doing: "create a recording", error }),
         }
     }
-    let error = std::io::Error::new(std::io::ErrorKind::AlreadyExists, "999 recordings of this name and second");
-    Err(RecordError::Io { path: dir.join(format!("{base}.fcs")), doing: "create a recording", error })
+    let (path, error) = last.expect("tried");
+    Err(RecordError::Io { path, doing: "create a recording", error })
+}
+
+/// One place under `max_recordings`, given back on drop.
+#[derive(Debug)]
+struct RecordingSlot(Arc<Metrics>);
+
+impl RecordingSlot {
+    fn take(metrics: &Arc<Metrics>, max: usize) -> Option<RecordingSlot> {
+        let max = max as u64;
+        metrics
+            .recordings_open
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| (n < max).then_some(n + 1))
+            .ok()?;
+        Some(RecordingSlot(metrics.clone()))
+    }
+}
+
+impl Drop for RecordingSlot {
+    fn drop(&mut self) {
+        metrics::dec(&self.0.recordings_open);
+    }
 }
 
 #[derive(Debug)]
 struct Writer {
+    dir: PathBuf,
+    room: String,
+    name: String,
+    /// `None` until the first packet (and after a write error).
     file: Option<std::fs::File>,
     path: PathBuf,
     written: u64,
     max_bytes: u64,
     max_duration: Duration,
+    max_recordings: usize,
     metrics: Arc<Metrics>,
 }
 
 impl Writer {
     async fn run(mut self, mut rx: mpsc::Receiver<Bytes>, _alive: Shutdown) {
+        // Nothing is made before the stream's first packet.
+        let Some(first) = rx.recv().await else { return };
+        let Some(slot) = RecordingSlot::take(&self.metrics, self.max_recordings) else {
+            metrics::inc(&self.metrics.recordings_refused);
+            let (room, name, max) = (&self.room, &self.name, self.max_recordings);
+            tracing::warn!(room, name, "not recorded: {max} recordings (limits.max_recordings) are being written");
+            return;
+        };
+        let (dir, room, name) = (self.dir.clone(), self.room.clone(), self.name.clone());
+        match tokio::task::spawn_blocking(move || create_file(&dir, &room, &name)).await {
+            Ok(Ok((file, path, header_len))) => {
+                tracing::info!(room = self.room, name = self.name, path = %path.display(), "recording");
+                self.file = Some(file);
+                self.path = path;
+                // The limit is on the whole file, header included.
+                self.written = header_len;
+            }
+            Ok(Err(e)) => {
+                tracing::warn!(room = self.room, name = self.name, "not recorded: {e}");
+                return;
+            }
+            Err(e) => {
+                tracing::warn!(room = self.room, name = self.name, "not recorded: {e}");
+                return;
+            }
+        }
         let started = Instant::now();
         let mut batch = Vec::with_capacity(4096);
         let mut ticks = tokio::time::interval(FLUSH_INTERVAL);
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut limit_hit = None;
+        let mut first = Some(first);
         loop {
-            tokio::select! {
-                packet = rx.recv() => match packet {
+            let packet = match first.take() {
+                Some(packet) => Some(Some(packet)),
+                None => tokio::select! {
+                    packet = rx.recv() => Some(packet),
+                    _ = ticks.tick() => None,
+                },
+            };
+            match packet {
+                Some(packet) => match packet {
                     Some(packet) => {
                         let mut framed = Vec::with_capacity(packet.len() + 3);
                         put_varint(&mut framed, packet.len() as u64);
@@ -260,7 +351,7 @@ impl Writer {
                     }
                     None => break,
                 },
-                _ = ticks.tick() => {
+                None => {
                     if !batch.is_empty() && !self.write(&mut batch).await {
                         break;
                     }
@@ -286,7 +377,7 @@ impl Writer {
                 tracing::warn!("{}: cannot sync the recording: {e}", path.display());
             }
         }
-        metrics::dec(&self.metrics.recordings_open);
+        drop(slot);
         tracing::debug!(path = %self.path.display(), bytes = self.written, "recording closed");
     }
 
@@ -375,5 +466,14 @@ mod tests {
         assert_eq!(utc_stamp(UNIX_EPOCH + Duration::from_secs(1_797_177_274)), "20261213T155434Z");
         // 2000-02-29 (a leap day in a century year).
         assert_eq!(utc_stamp(UNIX_EPOCH + Duration::from_secs(951_782_400)), "20000229T000000Z");
+    }
+
+    #[test]
+    fn file_names_carry_64_random_bits() {
+        let a = file_name("a.b", "ada", UNIX_EPOCH).unwrap();
+        let b = file_name("a.b", "ada", UNIX_EPOCH).unwrap();
+        assert_ne!(a, b);
+        let random = a.strip_prefix("a_b--ada--19700101T000000Z--").unwrap().strip_suffix(".fcs").unwrap();
+        assert!(random.len() == 16 && random.bytes().all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase()));
     }
 }

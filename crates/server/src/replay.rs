@@ -5,6 +5,10 @@
 //! The file is named relative to the record folder and must stay inside it: one plain file name
 //! ending in `.fcs` (no `/`, no `..`, no leading `.`), which after following links must still be a
 //! regular file in the record folder ([`resolve`]).
+//!
+//! A replay plays only the recordings of the room it is asked in (their names begin with the
+//! room's sanitised name and `--`, and their header names the room) unless the admin token asks;
+//! and recordings at a rate outside [`rate_in_bounds`] are refused before the answer.
 
 use std::fmt;
 use std::path::{Component, Path, PathBuf};
@@ -14,6 +18,7 @@ use std::sync::atomic::Ordering;
 use fap_codec::{FapFrame, FrameRate};
 use serde::{Deserialize, Serialize};
 
+use crate::ingest::{rate_error, rate_in_bounds};
 use crate::metrics::{self, Metrics};
 use crate::protocol::StreamId;
 use crate::record::{RecordError, read_recording, sanitize};
@@ -75,8 +80,28 @@ pub enum ReplayError {
     BadName(String),
     /// `max_replays` replays are playing.
     TooMany(usize),
+    /// The file is another room's recording (or not one of this room's), and the request did not
+    /// carry the admin token.
+    OtherRoom {
+        /// The name given.
+        file: String,
+    },
     /// The recording could not be read.
-    Read(RecordError),
+    Read {
+        /// The name given.
+        file: String,
+        /// Why (shown without the server's path).
+        error: RecordError,
+    },
+    /// The recording's rate is outside [`rate_in_bounds`].
+    BadRate {
+        /// The name given.
+        file: String,
+        /// Its rate.
+        fps: FrameRate,
+        /// The server's `limits.max_fps`.
+        max_fps: u32,
+    },
     /// The recording has no frames.
     Empty {
         /// The name given.
@@ -95,7 +120,8 @@ impl ReplayError {
             ReplayError::NotFound { .. } => "no_file",
             ReplayError::BadName(_) => "bad_name",
             ReplayError::TooMany(_) => "too_many_replays",
-            ReplayError::Read(_) | ReplayError::Empty { .. } => "bad_recording",
+            ReplayError::OtherRoom { .. } => "other_room",
+            ReplayError::Read { .. } | ReplayError::Empty { .. } | ReplayError::BadRate { .. } => "bad_recording",
             ReplayError::Join(JoinError::NameTaken { .. }) => "name_taken",
             ReplayError::Join(JoinError::Full { .. }) => "room_full",
             ReplayError::Join(JoinError::Closed { .. }) => "no_room",
@@ -113,7 +139,13 @@ impl fmt::Display for ReplayError {
                 write!(f, "name '{n}': expected 1 to 64 ASCII letters, digits, '-', '_' or '.'")
             }
             ReplayError::TooMany(n) => write!(f, "the server is playing its most replays ({n})"),
-            ReplayError::Read(e) => write!(f, "{e}"),
+            ReplayError::OtherRoom { file } => {
+                write!(f, "file '{file}': not a recording of this room (only the admin token replays another room's)")
+            }
+            ReplayError::Read { file, error } => write!(f, "file '{file}': {}", error.cause()),
+            ReplayError::BadRate { file, fps, max_fps } => {
+                write!(f, "file '{file}': the recording's {}", rate_error(*fps, *max_fps))
+            }
             ReplayError::Empty { file } => write!(f, "file '{file}': the recording has no frames"),
             ReplayError::Join(e) => write!(f, "{e}"),
         }
@@ -125,6 +157,22 @@ impl std::error::Error for ReplayError {}
 /// The path of recording `file` in `dir`, if `file` is a plain `.fcs` file name that, links
 /// followed, names a regular file inside `dir`.
 pub fn resolve(dir: &Path, file: &str) -> Result<PathBuf, ReplayError> {
+    check_plain_name(file)?;
+    let bad = |why| Err(ReplayError::BadFile { file: file.to_owned(), why });
+    let not_found = || ReplayError::NotFound { file: file.to_owned() };
+    let root = dir.canonicalize().map_err(|_| not_found())?;
+    let real = root.join(file).canonicalize().map_err(|_| not_found())?;
+    if real.parent() != Some(root.as_path()) {
+        return bad("it links to a file outside the record folder");
+    }
+    if !real.is_file() {
+        return Err(not_found());
+    }
+    Ok(real)
+}
+
+/// Whether `file` is one plain `.fcs` file name (no path, not hidden).
+fn check_plain_name(file: &str) -> Result<(), ReplayError> {
     let bad = |why| Err(ReplayError::BadFile { file: file.to_owned(), why });
     if file.is_empty() || file.len() > 255 {
         return bad("expected a file name of 1 to 255 bytes");
@@ -142,25 +190,31 @@ pub fn resolve(dir: &Path, file: &str) -> Result<PathBuf, ReplayError> {
     if !file.ends_with(".fcs") {
         return bad("expected a name ending in .fcs");
     }
-    let not_found = || ReplayError::NotFound { file: file.to_owned() };
-    let root = dir.canonicalize().map_err(|_| not_found())?;
-    let real = root.join(file).canonicalize().map_err(|_| not_found())?;
-    if real.parent() != Some(root.as_path()) {
-        return bad("it links to a file outside the record folder");
-    }
-    if !real.is_file() {
-        return Err(not_found());
-    }
-    Ok(real)
+    Ok(())
 }
 
-/// Starts replaying `request.file` into `room`. Returns at once; the replay plays on a task.
+/// Whether `file` (a plain name) is named as a recording of room `room`: `ROOM--…`, the room's
+/// name sanitised as [`crate::record`] does.
+fn named_for_room(file: &str, room: &str) -> bool {
+    file.strip_prefix(&sanitize(room)).is_some_and(|rest| rest.starts_with("--"))
+}
+
+/// Starts replaying `request.file` into `room`. `admin`: the request carried the admin token, so
+/// any room's recording may play; otherwise only `room`'s own. Returns at once, once the file has
+/// been read and checked; the replay plays on a task.
 pub async fn start(
     app: &Arc<AppState>,
     room: &Arc<Room>,
     request: ReplayRequest,
+    admin: bool,
 ) -> Result<ReplayStarted, ReplayError> {
     let dir = app.config.record_dir.clone().ok_or(ReplayError::Off)?;
+    let other_room = || ReplayError::OtherRoom { file: request.file.clone() };
+    check_plain_name(&request.file)?;
+    // Before looking the file up: whether another room's file exists is not told.
+    if !admin && !named_for_room(&request.file, room.name()) {
+        return Err(other_room());
+    }
     let path = resolve(&dir, &request.file)?;
     let name = match request.name {
         Some(n) => n,
@@ -175,12 +229,20 @@ pub async fn start(
         return Err(ReplayError::BadName(name));
     }
     let limit = app.limits.max_replay_file_bytes;
+    let read_error = |error| ReplayError::Read { file: request.file.clone(), error };
     let recording = tokio::task::spawn_blocking(move || read_recording(&path, limit))
         .await
-        .map_err(|e| ReplayError::Read(RecordError::Io { path: dir, doing: "read the recording", error: e.into() }))?
-        .map_err(ReplayError::Read)?;
+        .map_err(|e| read_error(RecordError::Io { path: dir, doing: "read the recording", error: e.into() }))?
+        .map_err(read_error)?;
+    // The header names `ROOM/NAME`: a copy renamed as this room's is still the other room's.
+    if !admin && recording.name.split_once('/').map(|(r, _)| r) != Some(room.name()) {
+        return Err(other_room());
+    }
     if recording.frames.is_empty() {
         return Err(ReplayError::Empty { file: request.file });
+    }
+    if !rate_in_bounds(recording.fps, app.limits.max_fps) {
+        return Err(ReplayError::BadRate { file: request.file, fps: recording.fps, max_fps: app.limits.max_fps });
     }
     let slot = ReplaySlot::take(&app.metrics, app.limits.max_replays)?;
     let model = app.config.models.first().cloned().unwrap_or_else(|| "default".to_owned());
@@ -294,6 +356,13 @@ mod tests {
             assert_eq!(e.to_string(), "file 'out.fcs': it links to a file outside the record folder");
         }
         let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn a_rooms_recordings_are_named_for_it() {
+        assert!(named_for_room("a_b--ada--20260101T000000Z--0123456789abcdef.fcs", "a.b"));
+        assert!(!named_for_room("a_bc--ada.fcs", "a_b"));
+        assert!(!named_for_room("stand--ada.fcs", "a"));
     }
 
     #[test]

@@ -538,6 +538,7 @@ impl Room {
                 && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed
             {
                 overflowed = true;
+                // One overflow (the packets it dropped are the queue's own count).
                 metrics::inc(&self.metrics.packets_dropped);
             }
         }
@@ -573,10 +574,12 @@ impl Room {
 
     fn remove_receiver(&self, id: u64) {
         let mut s = self.lock();
-        if let Some(r) = s.receivers.remove(&id)
-            && r.is_viewer
-        {
-            s.viewers -= 1;
+        if let Some(r) = s.receivers.remove(&id) {
+            // Its drops stay counted (`Metrics::render` adds those of the receivers still here).
+            self.metrics.packets_dropped_by_departed.fetch_add(r.queue.dropped(), std::sync::atomic::Ordering::Relaxed);
+            if r.is_viewer {
+                s.viewers -= 1;
+            }
         }
         s.note_if_empty();
     }
@@ -679,7 +682,8 @@ impl Drop for Receiver {
 /// How long a stream at `fps` waits between frames.
 pub fn frame_interval(fps: FrameRate) -> Duration {
     let num = u64::from(fps.numerator.max(1));
-    Duration::from_micros(u64::from(fps.denominator) * 1_000_000 / num)
+    // Never zero (a timer's period must not be), whatever the rate.
+    Duration::from_micros((u64::from(fps.denominator) * 1_000_000 / num).max(1))
 }
 
 #[cfg(test)]
@@ -742,6 +746,27 @@ mod tests {
         assert!(fap_codec::wire::is_key_packet(crate::protocol::split_data_frame(first).unwrap().1));
         let late_frames = decode_all(&items, &mut WireDecoder::new());
         assert_eq!(late_frames, (2..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
+    }
+
+    #[tokio::test]
+    async fn packets_dropped_counts_packets_not_overflows() {
+        let room = room_with_queues(4);
+        let fps = FrameRate::per_second(25);
+        let ada = room.join_participant("ada", "default").unwrap();
+        let stalled = room.join_viewer(ViewMode::Fap).unwrap();
+        for n in 0..22 {
+            ada.publisher.publish(&frame(n, n as i32), fps).unwrap();
+        }
+        let (high_water, dropped) = room.queue_stats();
+        let overflows = room.metrics.packets_dropped.load(std::sync::atomic::Ordering::Relaxed);
+        assert!(dropped > overflows && overflows > 0, "{dropped} packets in {overflows} overflows");
+        let text = room.metrics.render(1, high_water, dropped);
+        assert!(text.contains(&format!("\nfacecast_packets_dropped_total {dropped}\n")), "{text}");
+        assert!(text.contains(&format!("\nfacecast_receiver_queue_overflows_total {overflows}\n")), "{text}");
+        // A receiver that leaves takes nothing from the count.
+        drop(stalled);
+        let text = room.metrics.render(1, 0, 0);
+        assert!(text.contains(&format!("\nfacecast_packets_dropped_total {dropped}\n")), "{text}");
     }
 
     #[tokio::test]

@@ -23,8 +23,8 @@ pub struct ServeArgs {
     /// drawn with, as NAME=DIR (a face folder); repeatable. NAME joins the configuration's models.
     #[arg(long = "face", value_name = "NAME=DIR", value_parser = parse_face)]
     faces: Vec<(String, PathBuf)>,
-    /// Record every publish session as a .fcs stream file in DIR (made if absent), flushed at
-    /// least once a second; replays (POST /api/rooms/{room}/replay) read from DIR only.
+    /// Record every publish session as a .fcs stream file in DIR (made if absent), written at
+    /// least every 500 ms; replays (POST /api/rooms/{room}/replay) read from DIR only.
     #[arg(long, value_name = "DIR")]
     record_dir: Option<PathBuf>,
     /// Do not open the public room 'demo' with its three built-in participants.

@@ -63,6 +63,11 @@ pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result
     loop {
         let message = match timeout_at(deadline, socket.next()).await {
             Err(_) => return Err((close::POLICY, "no_hello", "expected a hello message first, found silence".into())),
+            // tungstenite's own cap (twice ours) refuses the message before it is read whole.
+            Ok(Some(Err(e))) if is_too_big(&e) => {
+                let limit = app.limits.max_message_bytes;
+                return Err((close::TOO_BIG, "too_big", format!("message above the limit of {limit} bytes")));
+            }
             Ok(None) | Ok(Some(Err(_))) => {
                 return Err((close::NORMAL, "gone", "the socket closed before hello".into()));
             }
@@ -133,7 +138,7 @@ pub(crate) async fn run_session(
                     }
                     // tungstenite's own cap (twice ours) is the only size error it reports.
                     tracing::debug!("read failed: {e}");
-                    if is_too_big(e) {
+                    if is_too_big(&e) {
                         metrics::inc(&app.metrics.sockets_closed_by_policy);
                         queue.close(close::TOO_BIG, "message too big");
                     } else {
@@ -178,9 +183,9 @@ pub(crate) async fn run_session(
 }
 
 /// Whether a read failed on tungstenite's size cap.
-fn is_too_big(e: axum::Error) -> bool {
-    let inner = e.into_inner();
-    matches!(inner.downcast_ref::<tungstenite::Error>(), Some(tungstenite::Error::Capacity(_)))
+fn is_too_big(e: &axum::Error) -> bool {
+    let inner = std::error::Error::source(e);
+    matches!(inner.and_then(|i| i.downcast_ref::<tungstenite::Error>()), Some(tungstenite::Error::Capacity(_)))
 }
 
 /// Writes the queue to the socket, batching what is ready; pings every `ping_interval`; sends

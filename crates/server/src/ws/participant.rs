@@ -54,15 +54,10 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
     };
     tracing::debug!(room = rn, name, %peer, "participant joined");
     if let Some(dir) = &app.config.record_dir {
-        let shutdown = app.shutdown.clone();
-        match record::start(dir, &rn, &name, &app.limits, app.metrics.clone(), shutdown).await {
-            Ok((sink, path)) => {
-                tracing::info!(room = rn, name, path = %path.display(), "recording");
-                participant.publisher.record(sink);
-            }
-            // The session goes on unrecorded; the operator is told.
-            Err(e) => tracing::warn!(room = rn, name, "not recorded: {e}"),
-        }
+        // The file is made at the stream's first packet; if it cannot be, the session goes on
+        // unrecorded and the operator is told.
+        let sink = record::start(dir, &rn, &name, &app.limits, app.metrics.clone(), app.shutdown.clone());
+        participant.publisher.record(sink);
     }
     metrics::inc(&app.metrics.participants);
     let queue = participant.receiver.queue().clone();

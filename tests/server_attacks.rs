@@ -1,0 +1,364 @@
+//! The defects an outside attack run found (issue 14), each kept from coming back: absurd frame
+//! rates refused at ingest and at replay, a hello far above the size limit closing with 1009,
+//! replays scoped to their room, `bad_recording` answers naming only the file given, the flush
+//! interval the help states, and recording files made only for sessions that publish, capped in
+//! number. Every wait is bounded.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use facecast_client::http::request_with_token;
+use facecast_client::{Event, ParticipantClient, ViewerClient};
+use facecast_server::demo::Clip;
+use facecast_server::{Config, Limits, Server};
+use fap_codec::wire::{WireOptions, encode_file};
+use fap_codec::{FapFrame, FrameRate};
+use futures_util::{SinkExt, StreamExt};
+use tokio_tungstenite::tungstenite::Message;
+
+mod common;
+use common::{TestServer, within};
+
+const FPS: FrameRate = FrameRate::per_second(25);
+const ADMIN: &str = "admin-secret";
+
+async fn server(record_dir: Option<&Path>, limits: Limits) -> TestServer {
+    let config = Config {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        demo: false,
+        record_dir: record_dir.map(Path::to_owned),
+        admin_token: Some(ADMIN.to_owned()),
+        limits,
+        ..Config::default()
+    };
+    TestServer::run(Server::bind(config).await.unwrap())
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("facecast-attacks-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The `.fcs` files in `dir`, by name.
+fn recordings(dir: &Path) -> Vec<String> {
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".fcs"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn talker(range: std::ops::Range<u32>) -> Vec<FapFrame> {
+    range.map(|n| Clip::Talker.frame(n)).collect()
+}
+
+/// Creates room `name` (private or not) with the admin token; returns its join token.
+async fn create_room(url: &str, name: &str, private: bool) -> String {
+    let body = serde_json::json!({"room": name, "private": private}).to_string();
+    let (status, answer) = request_with_token(url, "POST", "/api/rooms", &body, Some(ADMIN)).await.unwrap();
+    assert_eq!(status, 201, "{answer}");
+    let created: serde_json::Value = serde_json::from_str(&answer).unwrap();
+    created["token"].as_str().unwrap().to_owned()
+}
+
+/// `POST /api/rooms/{room}/replay` of `file` with `token`: the status and the answer's JSON.
+async fn replay(url: &str, room: &str, token: &str, file: &str, name: &str) -> (u16, serde_json::Value) {
+    let body = serde_json::json!({"file": file, "name": name}).to_string();
+    let path = format!("/api/rooms/{room}/replay");
+    let (status, answer) = request_with_token(url, "POST", &path, &body, Some(token)).await.unwrap();
+    (status, serde_json::from_str(&answer).unwrap_or_else(|_| panic!("JSON: {answer}")))
+}
+
+/// The value of the metric `name` in `GET /metrics`.
+async fn metric(url: &str, name: &str) -> u64 {
+    let (status, text) = request_with_token(url, "GET", "/metrics", "", None).await.unwrap();
+    assert_eq!(status, 200);
+    let prefix = format!("facecast_{name} ");
+    let line = text.lines().find(|l| l.starts_with(&prefix)).unwrap_or_else(|| panic!("no {name} in {text}"));
+    line[prefix.len()..].parse().unwrap()
+}
+
+/// The first error event (skipping frames and joins); panics on a close.
+async fn next_error(client: &mut ParticipantClient) -> (String, String, bool) {
+    within("an error", async {
+        loop {
+            match client.next_event().await.expect("events") {
+                Event::Error { code, message, need_key } => return (code, message, need_key),
+                Event::Closed { code, reason } => panic!("closed {code:?} {reason:?} before an error"),
+                _ => {}
+            }
+        }
+    })
+    .await
+}
+
+/// A key packet declaring a rate above `limits.max_fps` or below one frame an hour is refused
+/// (`bad_rate`, a key packet asked for), as is `.fap` text whose header does; rates within the
+/// bounds, the slowest included, are published.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_publisher_declaring_an_absurd_frame_rate_is_refused() {
+    let server = server(None, Limits::default()).await;
+    let token = create_room(&server.url, "rates", false).await;
+    let absurd = [
+        FrameRate { numerator: u32::MAX, denominator: 1 },
+        FrameRate::per_second(101),
+        FrameRate { numerator: 1, denominator: 3601 },
+    ];
+    for (i, fps) in absurd.into_iter().enumerate() {
+        let name = format!("p{i}");
+        let mut p = ParticipantClient::connect(&server.url, "rates", &name, &token, None, fps).await.unwrap();
+        p.send_frame(&talker(0..1)[0]).await.unwrap();
+        let (code, message, need_key) = next_error(&mut p).await;
+        assert_eq!((code.as_str(), need_key), ("bad_rate", true), "{fps:?}: {message}");
+        let expected = format!("frame rate {}/{}", fps.numerator, fps.denominator);
+        assert!(message.contains(&expected) && message.contains("1/3600 to 100/1"), "{message}");
+        p.close().await;
+    }
+    assert_eq!(server.metrics.frames_published.load(Ordering::Relaxed), 0);
+
+    let mut text = ParticipantClient::connect(&server.url, "rates", "text", &token, None, FPS).await.unwrap();
+    let mask = format!("0 0 1{}", " 0".repeat(65));
+    text.send_fap_text(&format!("2.1 t 1000 1\n{mask}\n0 120\n")).await.unwrap();
+    let (code, message, _) = next_error(&mut text).await;
+    assert_eq!(code, "bad_rate", "{message}");
+    text.close().await;
+
+    let slowest = FrameRate { numerator: 1, denominator: 3600 };
+    let mut viewer = ViewerClient::connect(&server.url, "rates", None).await.unwrap();
+    let mut ok = ParticipantClient::connect(&server.url, "rates", "slow", &token, None, slowest).await.unwrap();
+    ok.send_frame(&talker(0..1)[0]).await.unwrap();
+    within("the slow stream's frame", async {
+        loop {
+            if let Event::Frame { .. } = viewer.next_event().await.expect("events") {
+                break;
+            }
+        }
+    })
+    .await;
+    assert!(ok.close().await.is_empty());
+    viewer.close().await;
+    server.stop().await;
+}
+
+/// A recording whose rate is absurd (4294967295/1, as a crafted or old file may declare) is
+/// refused before the answer, as `bad_recording`; nothing plays and the server goes on.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recording_at_an_absurd_rate_is_refused_before_answering() {
+    let dir = temp_dir("rate");
+    let server = server(Some(&dir), Limits::default()).await;
+    let token = create_room(&server.url, "r", false).await;
+    for fps in [FrameRate { numerator: u32::MAX, denominator: 1 }, FrameRate { numerator: 1, denominator: 7200 }] {
+        let file = format!("r--x--20260101T000000Z--{:016x}.fcs", fps.numerator);
+        std::fs::write(dir.join(&file), encode_file("r/x", fps, &talker(0..5), WireOptions::default()).unwrap())
+            .unwrap();
+        let (status, answer) = replay(&server.url, "r", &token, &file, "ghost").await;
+        assert_eq!((status, answer["code"].as_str()), (400, Some("bad_recording")), "{answer}");
+        let message = answer["message"].as_str().unwrap();
+        let rate = format!("frame rate {}/{}", fps.numerator, fps.denominator);
+        assert!(message.starts_with(&format!("room r: file '{file}': ")) && message.contains(&rate), "{message}");
+    }
+    assert_eq!(server.metrics.replays_running.load(Ordering::Relaxed), 0);
+    assert!(server.room_summary_streams("r").is_empty(), "nothing joined");
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+impl TestServer {
+    fn room_summary_streams(&self, room: &str) -> Vec<String> {
+        self.rooms.get(room).unwrap().summary().streams.into_iter().map(|s| s.name).collect()
+    }
+}
+
+/// A `bad_recording` answer names the file as the client gave it, never the record folder's path.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_recording_answers_do_not_reveal_the_record_path() {
+    let dir = temp_dir("leak");
+    let limits = Limits { max_replay_file_bytes: 1000, ..Limits::default() };
+    let server = server(Some(&dir), limits).await;
+    let token = create_room(&server.url, "r", false).await;
+    std::fs::write(dir.join("r--junk.fcs"), b"not a stream file").unwrap();
+    std::fs::write(dir.join("r--big.fcs"), vec![0u8; 2000]).unwrap();
+    let real = dir.canonicalize().unwrap();
+    for file in ["r--junk.fcs", "r--big.fcs"] {
+        let (status, answer) = replay(&server.url, "r", &token, file, "ghost").await;
+        assert_eq!((status, answer["code"].as_str()), (400, Some("bad_recording")), "{answer}");
+        let message = answer["message"].as_str().unwrap();
+        assert!(message.starts_with(&format!("room r: file '{file}': ")), "{message}");
+        for path in [dir.to_str().unwrap(), real.to_str().unwrap()] {
+            assert!(!message.contains(path), "{message}");
+        }
+    }
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A hello (or any first message) more than twice the limit closes with 1009 `too_big`, as one
+/// just above the limit does, for participants and viewers.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_hello_far_above_the_limit_closes_with_1009() {
+    let server = server(None, Limits { max_message_bytes: 4096, ..Limits::default() }).await;
+    create_room(&server.url, "big", false).await;
+    for (role, size) in [("participant", 4097), ("participant", 3 * 4096), ("view", 3 * 4096), ("view", 100_000)] {
+        let url = format!("{}/ws/big/{role}", server.url.replace("http", "ws"));
+        let (mut socket, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+        let hello = format!(r#"{{"type":"hello","name":"{}"}}"#, "x".repeat(size));
+        socket.send(Message::text(hello)).await.unwrap();
+        let close = within("the close", async {
+            let mut close = None;
+            while let Some(Ok(m)) = socket.next().await {
+                if let Message::Close(frame) = m {
+                    close = frame;
+                }
+            }
+            close
+        })
+        .await
+        .unwrap_or_else(|| panic!("{role}, {size} bytes: a close frame"));
+        assert_eq!(u16::from(close.code), 1009, "{role}, {size} bytes: {close:?}");
+    }
+    server.stop().await;
+}
+
+/// Whether `name` is `ROOM--NAME--YYYYMMDDTHHMMSSZ--` and 16 lowercase hex digits `.fcs`.
+fn is_recording_name(name: &str, room: &str, stream: &str) -> bool {
+    let Some(rest) = name.strip_prefix(&format!("{room}--{stream}--")) else { return false };
+    let Some(rest) = rest.strip_suffix(".fcs") else { return false };
+    let Some((stamp, random)) = rest.split_once("--") else { return false };
+    let b = stamp.as_bytes();
+    stamp.len() == 16
+        && b[8] == b'T'
+        && b[15] == b'Z'
+        && b[..8].iter().chain(&b[9..15]).all(u8::is_ascii_digit)
+        && random.len() == 16
+        && random.bytes().all(|c| c.is_ascii_digit() || (b'a'..=b'f').contains(&c))
+}
+
+/// A replay plays only recordings of the room it is asked in, unless the admin token asks: room
+/// b's join token cannot play room a's (private) recording, by its name or by a copy named as
+/// b's; the admin token can, and so can room a's token. Recording names carry 64 random bits.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replays_play_only_their_own_rooms_recordings() {
+    let dir = temp_dir("scope");
+    let server = server(Some(&dir), Limits { max_fps: 100_000, ..Limits::default() }).await;
+    let a = create_room(&server.url, "a", true).await;
+    let b = create_room(&server.url, "b", false).await;
+    let mut ada = ParticipantClient::connect(&server.url, "a", "ada", &a, None, FPS).await.unwrap();
+    for f in &talker(0..10) {
+        ada.send_frame(f).await.unwrap();
+    }
+    assert!(ada.close().await.is_empty());
+    within("the recording closes", async {
+        while server.metrics.recordings_open.load(Ordering::Relaxed) > 0 || recordings(&dir).is_empty() {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    let files = recordings(&dir);
+    assert_eq!(files.len(), 1, "{files:?}");
+    let file = &files[0];
+    assert!(is_recording_name(file, "a", "ada"), "{file}");
+
+    let (status, answer) = replay(&server.url, "b", &b, file, "ghost").await;
+    assert_eq!((status, answer["code"].as_str()), (403, Some("other_room")), "{answer}");
+    let message = answer["message"].as_str().unwrap();
+    assert_eq!(
+        message,
+        format!("room b: file '{file}': not a recording of this room (only the admin token replays another room's)")
+    );
+    // A copy renamed as if it were b's is still a's recording (its header says so).
+    let disguised = file.replacen("a--", "b--", 1);
+    std::fs::copy(dir.join(file), dir.join(&disguised)).unwrap();
+    let (status, answer) = replay(&server.url, "b", &b, &disguised, "ghost").await;
+    assert_eq!((status, answer["code"].as_str()), (403, Some("other_room")), "{answer}");
+    // A file that does not exist gives the same answer when its name is another room's.
+    let (status, answer) = replay(&server.url, "b", &b, "a--ada--absent.fcs", "ghost").await;
+    assert_eq!((status, answer["code"].as_str()), (403, Some("other_room")), "{answer}");
+
+    let (status, answer) = replay(&server.url, "b", ADMIN, file, "ghost").await;
+    assert_eq!(status, 202, "the admin token replays any room's recording: {answer}");
+    let (status, answer) = replay(&server.url, "a", &a, file, "ghost").await;
+    assert_eq!(status, 202, "a room's token replays its own recordings: {answer}");
+    assert_eq!(answer["frames"], 10);
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `serve --help` states the flush interval the writer uses (and protocol.md).
+#[test]
+fn serve_help_states_the_flush_interval() {
+    let ms = facecast_server::record::FLUSH_INTERVAL.as_millis();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_facecast")).args(["serve", "--help"]).output().unwrap();
+    assert!(out.status.success());
+    let help = String::from_utf8(out.stdout).unwrap().split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(help.contains(&format!("at least every {ms} ms")), "{help}");
+    let protocol = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/protocol.md")).unwrap();
+    assert!(protocol.contains(&format!("at least every {ms} ms")));
+}
+
+/// Sessions that publish nothing leave no file; `limits.max_recordings` caps the recordings open
+/// at once: a publisher beyond it goes unrecorded (counted in `recordings_refused_total`), and
+/// its place is free again once a recording ends.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn recordings_begin_at_the_first_packet_and_are_capped() {
+    let dir = temp_dir("cap");
+    let limits = Limits { max_fps: 100_000, max_recordings: 1, ..Limits::default() };
+    let server = server(Some(&dir), limits).await;
+    let token = create_room(&server.url, "r", false).await;
+    for i in 0..5 {
+        let idle = ParticipantClient::connect(&server.url, "r", &format!("idle{i}"), &token, None, FPS).await.unwrap();
+        assert!(idle.close().await.is_empty());
+    }
+    let mut ada = ParticipantClient::connect(&server.url, "r", "ada", &token, None, FPS).await.unwrap();
+    assert!(recordings(&dir).is_empty(), "no file before a packet: {:?}", recordings(&dir));
+    for f in &talker(0..10) {
+        ada.send_frame(f).await.unwrap();
+    }
+    within("ada's recording", async {
+        while server.metrics.recordings_open.load(Ordering::Relaxed) == 0 || recordings(&dir).is_empty() {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    let mut ben = ParticipantClient::connect(&server.url, "r", "ben", &token, None, FPS).await.unwrap();
+    for f in &talker(0..10) {
+        ben.send_frame(f).await.unwrap();
+    }
+    within("ben refused", async {
+        while metric(&server.url, "recordings_refused_total").await == 0 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    assert_eq!(server.metrics.recordings_open.load(Ordering::Relaxed), 1);
+    let files = recordings(&dir);
+    assert!(files.len() == 1 && files[0].starts_with("r--ada--"), "{files:?}");
+    assert!(ben.close().await.is_empty());
+    assert!(ada.close().await.is_empty());
+    within("ada's recording closes", async {
+        while server.metrics.recordings_open.load(Ordering::Relaxed) > 0 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    let mut cy = ParticipantClient::connect(&server.url, "r", "cy", &token, None, FPS).await.unwrap();
+    for f in &talker(0..10) {
+        cy.send_frame(f).await.unwrap();
+    }
+    assert!(cy.close().await.is_empty());
+    within("cy's recording", async {
+        while recordings(&dir).len() < 2 || server.metrics.recordings_open.load(Ordering::Relaxed) > 0 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    let files = recordings(&dir);
+    assert_eq!(files.len(), 2, "{files:?}");
+    assert_eq!(metric(&server.url, "recordings_refused_total").await, 1);
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
