@@ -74,7 +74,7 @@ pub struct RoomArgs {
     model: Option<String>,
     /// The most frames a second to publish; faces that come faster are replaced by the latest.
     /// Keep it at or below the server's limits.max_fps (100 by default), which a room does not
-    /// announce: frames above that are dropped by the server.
+    /// announce: the server refuses a stream declared faster (bad_rate).
     #[arg(long, value_name = "N", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=1000))]
     max_fps: u32,
     /// At exit, also write the summary as JSON to FILE.
