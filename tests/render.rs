@@ -510,3 +510,79 @@ fn the_fixture_draws_on_every_committed_face() {
     }
     assert!(n >= 3, "expected the james, mediapipe and synthetic faces, found {n}");
 }
+
+/// A gaze frame renders as one: on the embedded face, turning the eyeballs (FAP23–26, ±30 000 AU,
+/// about 17°) changes pixels in the two eyes only, and the dark of the iris and pupil moves the way
+/// the eyes turn (the face's own left is the image's right, down is down).
+#[test]
+fn a_gaze_frame_moves_the_irises_and_nothing_else() {
+    let dir = temp_dir("gaze");
+    let fap = dir.join("gaze.fap");
+    let frames: [&[(u8, i32)]; 4] =
+        [&[], &[(23, 30_000), (24, 30_000)], &[(23, -30_000), (24, -30_000)], &[(25, 30_000), (26, 30_000)]];
+    let mut text = format!("2.1 gaze 25 {}\n", frames.len());
+    for (i, f) in frames.iter().enumerate() {
+        let mask: Vec<&str> = (1..=68u8).map(|n| if f.iter().any(|&(m, _)| m == n) { "1" } else { "0" }).collect();
+        let values: Vec<String> = f.iter().map(|(_, v)| v.to_string()).collect();
+        text += &format!("{}\n{i} {}\n", mask.join(" "), values.join(" "));
+    }
+    std::fs::write(&fap, text).unwrap();
+    let size = 512u32;
+    let render = |i: usize| {
+        let png = dir.join(format!("gaze{i}.png"));
+        let o = ok(&[
+            "render",
+            fap.to_str().unwrap(),
+            "--frame",
+            &i.to_string(),
+            "--size",
+            &size.to_string(),
+            "--out",
+            png.to_str().unwrap(),
+        ]);
+        assert!(!stderr(&o).contains("does not animate"), "{}", stderr(&o));
+        rgb(&png)
+    };
+    let neutral = render(0);
+    // The eyes: where any gaze frame differs from the neutral one.
+    let gazes: Vec<image::RgbImage> = (1..frames.len()).map(render).collect();
+    let mut boxes = [(u32::MAX, u32::MAX, 0u32, 0u32); 2];
+    for g in &gazes {
+        for (x, y, p) in g.enumerate_pixels() {
+            if p != neutral.get_pixel(x, y) {
+                let b = &mut boxes[usize::from(x >= size / 2)];
+                *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+            }
+        }
+    }
+    for b in boxes {
+        assert!(b.0 <= b.2, "a gaze frame changes both eyes: {boxes:?}");
+        assert!(b.3 < size / 2 && b.1 > size / 5, "only the eyes change: {b:?}");
+        assert!(b.2 - b.0 < size / 4 && b.3 - b.1 < size / 10, "only the eyes change: {b:?}");
+    }
+    // Where the iris and pupil went: the centroid of the pixels that became darker, less that of the
+    // pixels that became lighter (where the sclera now shows), in each eye's box.
+    let luma = |p: &image::Rgb<u8>| (f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2])) / 3.0;
+    let shift = |img: &image::RgbImage, b: (u32, u32, u32, u32)| {
+        let mut sums = [(0.0, 0.0, 0.0); 2];
+        for y in b.1..=b.3 {
+            for x in b.0..=b.2 {
+                let d = luma(img.get_pixel(x, y)) - luma(neutral.get_pixel(x, y));
+                let s = &mut sums[usize::from(d > 0.0)];
+                let w = d.abs();
+                *s = (s.0 + w * f64::from(x), s.1 + w * f64::from(y), s.2 + w);
+            }
+        }
+        let [dark, light] = sums.map(|s| (s.0 / s.2, s.1 / s.2));
+        (dark.0 - light.0, dark.1 - light.1)
+    };
+    for b in boxes {
+        let (left, right, down) = (shift(&gazes[0], b), shift(&gazes[1], b), shift(&gazes[2], b));
+        assert!(left.0 > 2.0, "yaw to the face's left moves the iris to the image's right: {left:?}");
+        assert!(right.0 < -2.0, "yaw to the face's right moves it to the image's left: {right:?}");
+        // Looking down tucks the iris under the lower lid (the opening is 5 mm tall): what shows
+        // moves down by a fraction of a pixel at 512 px (0.44 and 2.45 measured).
+        assert!(down.1 > 0.25, "a downward pitch moves it down: {down:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -9,6 +9,7 @@
 //! no platform maths (only `+ − × ÷` and `sqrt`, which IEEE 754 rounds exactly).
 #![forbid(unsafe_code)]
 
+pub mod eyes;
 mod readme;
 
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
@@ -40,12 +41,14 @@ pub const JPEG_QUALITY: u8 = 90;
 pub const TRIM_BELOW_CHIN: f64 = 3.5;
 /// Beside the lip corners the jaw's upper edge runs down and out by this slope (a marionette line).
 pub const JAW_SIDE_SLOPE: f64 = 0.8;
+/// The brightest channel of the eyeballs' iris colour (its hue is the photo's).
+pub const IRIS_BRIGHTNESS: f64 = 120.0;
 /// Up to this far above the chin, triangles coloured like the shirt are trimmed, cm.
 pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 
-/// The FAPs this face does not animate: eyeballs and pupils (23–30: the scan's eyes are part of its
-/// surface), the ears (65–68: under the hair).
-pub const NOT_ANIMATED: [u8; 12] = [23, 24, 25, 26, 27, 28, 29, 30, 65, 66, 67, 68];
+/// The FAPs this face does not animate: the eyeballs' thrust (27, 28: the lids would have to follow),
+/// the ears (65–68: under the hair).
+pub const NOT_ANIMATED: [u8; 6] = [27, 28, 65, 66, 67, 68];
 
 /// The FAPs confined to each region, by region name.
 pub const REGION_FAPS: [(&str, &[u8]); 7] = [
@@ -270,6 +273,8 @@ pub struct Built {
     pub mouth: Mouth,
     /// Texture size.
     pub texture_size: (u32, u32),
+    /// The eyeballs.
+    pub eyes: eyes::Eyeballs,
 }
 
 /// Every file of the face folder.
@@ -295,8 +300,9 @@ pub fn generate(inputs: &Inputs) -> Result<Generated, String> {
         name: NAME.to_string(),
         description: "The \"james\" head scan of the menpo3d 0.8.6 package (BSD-3-Clause), converted by \
                       tools/james-face: a real, textured, neutral adult head with a cut mouth over a dark \
-                      cavity, lids that close over the scanned eyes, and MPEG-4 feature \
-                      points from its 68 landmarks."
+                      cavity, eyeballs behind the lids that turn (their texture painted by \
+                      the program, the iris's hue from the photo), lids that close over them, and MPEG-4 \
+                      feature points from its 68 landmarks."
             .to_string(),
         mesh: "mesh.obj".to_string(),
         texture: "texture.jpg".to_string(),
@@ -306,8 +312,11 @@ pub fn generate(inputs: &Inputs) -> Result<Generated, String> {
         rig: RigEntry {
             jaw: Some(PartEntry { pivot: f32s(built.jaw.0), vertices: built.jaw.1.clone() }),
             head: Some(HeadEntry { pivot: f32s(built.head_pivot), vertices: None }),
+            eye_l: Some(eye_part(&built.eyes.eyes[0])),
+            eye_r: Some(eye_part(&built.eyes.eyes[1])),
+            pupil_l: built.eyes.eyes[0].pupil_positions.clone(),
+            pupil_r: built.eyes.eyes[1].pupil_positions.clone(),
             tongue: built.mouth.tongue.clone(),
-            ..RigEntry::default()
         },
         peris: Vec::new(),
     };
@@ -350,6 +359,10 @@ fn peris(inputs: &Inputs, manifest: &Manifest, obj: &str, texture: &[u8]) -> Res
 /// Writes the folder, replacing the files of the same names.
 pub fn write(dir: &Path, generated: &Generated) -> io::Result<()> {
     peri_engine::face::DirFiles(dir.to_path_buf()).write_all(&generated.files)
+}
+
+fn eye_part(e: &eyes::Eyeball) -> PartEntry {
+    PartEntry { pivot: f32s(e.centre.to_array()), vertices: e.vertices.clone() }
 }
 
 fn f32s(p: [f64; 3]) -> [f32; 3] {
@@ -485,9 +498,6 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     fps.insert("3.2".into(), snap(mid(37, 38)));
     fps.insert("3.3".into(), snap(mid(46, 47)));
     fps.insert("3.4".into(), snap(mid(40, 41)));
-    for (name, e) in [("3.5", eye_c[0]), ("3.6", eye_c[1])] {
-        fps.insert(name.into(), front_at(&spos, e.x, e.y, 0.3));
-    }
     fps.insert("3.7".into(), snap(lm[45]));
     fps.insert("3.8".into(), snap(lm[36]));
     fps.insert("3.11".into(), snap(lm[42]));
@@ -580,7 +590,8 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     regions.insert("upper_lip".into(), upper);
     regions.insert("lower_lip".into(), lower);
     let mut inside_eyes = BTreeSet::new();
-    for (e, side) in eyes.iter().zip(["l", "r"]) {
+    let mut inside_each: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+    for ((e, side), inside) in eyes.iter().zip(["l", "r"]).zip(&mut inside_each) {
         let mut up = Vec::new();
         let mut down = Vec::new();
         for i in 0..surface {
@@ -597,6 +608,7 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
             }
             if p.y > lo + 0.03 && p.y < hi - 0.03 {
                 inside_eyes.insert(i);
+                inside.push(i);
             }
         }
         regions.insert(format!("upper_lid_{side}"), up);
@@ -613,9 +625,46 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         .collect();
     regions.insert("tongue".into(), mouth.tongue.clone());
     let skin: Vec<u32> = (0..surface).filter(|i| !inside_eyes.contains(i) && !cavity.contains(i)).collect();
+
+    // Eyeballs behind the lids (`eyes`), the pupils' centres 3.5 / 3.6 at their front poles. The iris's
+    // colour: he looks down, so the photo's iris lies below the eyes' centres; the mean of the photo
+    // at the scan's eye-surface positions within 3 mm of each centre and at least 0.5 mm below it,
+    // then brightened to IRIS_BRIGHTNESS in its brightest channel (the photo's eyes lie in the brows'
+    // shadow, and the renderer shades the eyeball itself).
+    let mut photo_uv: BTreeMap<u32, u32> = BTreeMap::new();
+    for t in &w.tris {
+        for &(p, u) in t {
+            photo_uv.entry(p).or_insert(u);
+        }
+    }
+    let mut iris_sum = [0.0f64; 3];
+    for (inside, e) in inside_each.iter().zip(eye_c) {
+        for &i in inside {
+            let p = w.pos[i as usize];
+            if (p.x - e.x).hypot(p.y - e.y) < 0.3
+                && p.y < e.y - 0.05
+                && let Some(&u) = photo_uv.get(&i)
+            {
+                let c = sample(&photo, w.uv[u as usize]);
+                (0..3).for_each(|k| iris_sum[k] += c[k]);
+            }
+        }
+    }
+    let top = iris_sum[0].max(iris_sum[1]).max(iris_sum[2]).max(1e-9);
+    let iris_rgb = iris_sum.map(|v| (v / top * IRIS_BRIGHTNESS).round() as u8);
+    let sites = [(0, 42, 45), (1, 36, 39)].map(|(k, a, b)| eyes::EyeSite {
+        centre: eye_c[k],
+        width: lm[a].distance(lm[b]),
+        front: front_at(&spos, eye_c[k].x, eye_c[k].y, 0.3),
+        inside: inside_each[k].clone(),
+    });
+    let keep: BTreeSet<u32> = fps.values().copied().collect();
+    let eyeballs = eyes::add(&mut w, [&sites[0], &sites[1]], &skin, &keep, iris_rgb);
+    fps.insert("3.5".into(), eyeballs.eyes[0].vertices[0]);
+    fps.insert("3.6".into(), eyeballs.eyes[1].vertices[0]);
     regions.insert("skin".into(), skin);
 
-    let texture = texture(&mut w, &inputs.jpg, &mouth);
+    let texture = texture(&mut w, &inputs.jpg, &mouth, &eyeballs);
     let size = image_size(&texture);
     let built = Built {
         work: w,
@@ -628,6 +677,7 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
         head_pivot: neck.to_array(),
         mouth,
         texture_size: size,
+        eyes: eyeballs,
     };
     (built, texture)
 }
@@ -1043,7 +1093,7 @@ fn add_tongue(w: &mut Work, mouth: &mut Mouth, line_y: &impl Fn(f64) -> f64) {
 
 /// Crops the photo to what the mesh uses, resizes it to [`TEXTURE_WIDTH`], adds the cavity's dark
 /// strip below, remaps every texture coordinate, and returns the JPEG.
-fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
+fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth, eyeballs: &eyes::Eyeballs) -> Vec<u8> {
     let img = decode(jpg);
     let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
     let used: BTreeSet<u32> = w.tris.iter().flatten().filter(|c| c.1 < CAVITY_MARK).map(|c| c.1).collect();
@@ -1063,7 +1113,7 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
     let ow = TEXTURE_WIDTH;
     let oh = (ch * f64::from(ow) / cw).round() as u32;
     let resized = image::imageops::resize(&crop, ow, oh, image::imageops::FilterType::Lanczos3);
-    let total_h = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS;
+    let total_h = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS + eyes::EYE_ROWS;
     let mut out = image::RgbImage::new(ow, total_h);
     image::imageops::replace(&mut out, &resized, 0, 0);
     // The strip: dark red at its top (lips' inside) to near black at its bottom (the throat).
@@ -1095,12 +1145,16 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth) -> Vec<u8> {
             out.put_pixel(x, oh + STRIP_ROWS + TEETH_ROWS + y, image::Rgb(rgb));
         }
     }
+    // The eyeballs' rows: the painted tile (`eyes::paint`).
+    let eye_top = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS;
+    eyes::paint(&mut out, eye_top, eyeballs.iris_rgb);
     let th = f64::from(total_h);
     for uv in &mut w.uv {
         let (x, y) = (uv.x * iw, (1.0 - uv.y) * ih);
         let (nx, ny) = ((x - cx) / cw * f64::from(ow), (y - cy) / ch * f64::from(oh));
         *uv = DVec2::new(nx / f64::from(ow), 1.0 - ny / th);
     }
+    eyes::place_uvs(w, eyeballs, eye_top, ow, total_h);
     // Cavity coordinates: along the strips by column (position along the cut), down them by code.
     let n = mouth.path.len();
     let mut column: BTreeMap<u32, usize> = BTreeMap::new();

@@ -3,7 +3,10 @@
 use peri_engine::face::manifest::Manifest;
 use peri_engine::model::Mesh;
 
-use crate::{Built, COLLAR_ABOVE_CHIN, JAW_SIDE_SLOPE, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN};
+use crate::eyes::{EYE_ROWS, EYEBALL_RADIUS, IRIS_PER_RADIUS, PUSH_BEHIND, SEGMENTS, SKIN_MARGIN, TYPICAL_EYE_WIDTH};
+use crate::{
+    Built, COLLAR_ABOVE_CHIN, IRIS_BRIGHTNESS, JAW_SIDE_SLOPE, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN,
+};
 
 fn f(x: f32) -> String {
     format!("{x:.3}")
@@ -93,11 +96,50 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
         crate::TONGUE_GRID.0 + 1,
         crate::TONGUE_GRID.1 + 1
     );
-    s += "**Eyes.** The scan's eyes are part of its surface (no eyeballs). For each eye, the lids are the polylines \
-          through its six landmarks (corner, two upper, corner, two lower). The upper lid region holds the \
-          positions between the corners, in front of the eye, from just above the lower lid line up to 6 mm above \
-          the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and the region's positions with \
-          them, by the engine's lid falloff between the eye's corners. The lower lid region is the band 4 mm under the lower lid line.\n\n";
+    let [el, er] = &b.eyes.eyes;
+    s += &format!(
+        "**Eyes.** The scan's eyes are painted on its surface (no eyeballs). For each eye, the lids are the polylines \
+         through its six landmarks (corner, two upper, corner, two lower). The upper lid region holds the \
+         positions between the corners, in front of the eye, from just above the lower lid line up to 6 mm above \
+         the upper lid line; closing the lid (FAP19/20) moves 3.1/3.2 down and the region's positions with \
+         them, by the engine's lid falloff between the eye's corners. The lower lid region is the band 4 mm under the lower lid line.\n\n\
+         **Eyeballs.** Behind each opening the converter adds an eyeball (`rig.eye_l`/`eye_r`, turned by FAP23–26 \
+         about its centre): a sphere cap of {} positions ({SEGMENTS} segments round, from the pupil to 120° \
+         from it), its radius {EYEBALL_RADIUS} cm × the opening's width / {TYPICAL_EYE_WIDTH} cm (a typical \
+         human eyeball for a typical eye): {} cm left, {} cm right. Its centre lies behind the centre of the \
+         eye's six landmarks, as far forward as lets the pupil stay behind the scan's eye surface and every skin \
+         position within its outline stay {SKIN_MARGIN} cm in front of it (what a closing lid slides over): \
+         ({:.3}, {:.3}, {:.3}) and ({:.3}, {:.3}, {:.3}), the pupil {} and {} cm behind the scan's surface. \
+         The iris is {IRIS_PER_RADIUS} × the eyeball's radius in radius ({} cm across on the left; a human \
+         iris is about 11 mm across on a 12 mm-radius eyeball: the FAPU's IRISD0, the lids' distance, is \
+         only 0.53 cm on this scan), the pupil a third of it; the pupil's \
+         centre (the cap's pole) is feature point 3.5 / 3.6, and it and the pupil's edge ring are \
+         `rig.pupil_l`/`pupil_r` (FAP29/30). The scan's painted eye surface inside each opening ({} and {} \
+         positions) is pushed {PUSH_BEHIND} cm behind the eyeball where the eyeball lies, so the eyeball shows \
+         through the opening; beyond its outline, toward the corners, the scan's surface stays. **Synthetic \
+         part:** the eyeball's texture is painted by the program, a {EYE_ROWS}-pixel tile under the tongue's \
+         strip (polar about the pupil: pupil, iris, a darker limbus, off-white sclera); the iris's hue is the \
+         photo's: the mean of the scan's eye surface within 3 mm of the eyes' centres and at least 0.5 mm below them \
+         (he looks down, so the photographed iris lies there), brightened to {IRIS_BRIGHTNESS} in its brightest \
+         channel (the photographed eyes lie in the brows' shadow): RGB ({}, {}, {}).\n\n",
+        el.vertices.len(),
+        f(el.radius as f32),
+        f(er.radius as f32),
+        el.centre.x,
+        el.centre.y,
+        el.centre.z,
+        er.centre.x,
+        er.centre.y,
+        er.centre.z,
+        f(el.below_scan as f32),
+        f(er.below_scan as f32),
+        f((2.0 * el.iris) as f32),
+        el.pushed,
+        er.pushed,
+        b.eyes.iris_rgb[0],
+        b.eyes.iris_rgb[1],
+        b.eyes.iris_rgb[2]
+    );
     s += &format!(
         "**How the lids close.** The face defines both corners of each eye (3.7/3.11, 3.8/3.12), so the engine \
          moves each lid by `√(1 − t²)` between them (`deform` module doc): on the {} cm wide eye, FAP19/20 = 1024 \
@@ -136,8 +178,8 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
     let _ = (REGION_FAPS, SKIN_FAPS);
     let na: Vec<String> = NOT_ANIMATED.iter().map(|f| f.to_string()).collect();
     s += &format!(
-        "**Animates.** Every low-level FAP but {}: eyeballs and pupils (no eyeballs in the scan) and the ears \
-         (under the hair).\n\n",
+        "**Animates.** Every low-level FAP but {}: the eyeballs' thrust (the lids would have to follow) and \
+         the ears (under the hair).\n\n",
         na.join(", ")
     );
     s += "## Feature points\n\n| point | rule | x | y | z |\n|---|---|---|---|---|\n";
@@ -156,8 +198,8 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
         ("3.2", "nearest the midpoint of 37/38"),
         ("3.3", "nearest the midpoint of 46/47 (left lower lid)"),
         ("3.4", "nearest the midpoint of 40/41"),
-        ("3.5", "front-most within 3 mm of the centre of 42–47 (left pupil)"),
-        ("3.6", "front-most within 3 mm of the centre of 36–41"),
+        ("3.5", "the left eyeball's pole, in front of the centre of 42–47 (left pupil)"),
+        ("3.6", "the right eyeball's pole, in front of the centre of 36–41"),
         ("3.7", "nearest 45 (left eye, outer corner)"),
         ("3.8", "nearest 36"),
         ("3.11", "nearest 42 (left eye, inner corner)"),
