@@ -1,20 +1,24 @@
 //! The defects an outside attack run found (issue 14), each kept from coming back: absurd frame
 //! rates refused at ingest and at replay, a hello far above the size limit closing with 1009,
 //! replays scoped to their room, `bad_recording` answers naming only the file given, the flush
-//! interval the help states, and recording files made only for sessions that publish, capped in
-//! number. Every wait is bounded.
+//! interval the help states, recording files made only for sessions that publish, capped in
+//! number, frames the server's encoder cannot put in a delta relayed exactly, and rendered viewers
+//! sharing renderers and capped per address. Every wait is bounded.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use facecast_client::http::request_with_token;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
 use facecast_server::demo::Clip;
-use facecast_server::{Config, Limits, Server};
-use fap_codec::wire::{WireOptions, encode_file};
+use facecast_server::record::read_recording;
+use facecast_server::{Config, Faces, Limits, Server};
+use fap_codec::wire::{WireEncoder, WireOptions, encode_file};
 use fap_codec::{FapFrame, FrameRate};
 use futures_util::{SinkExt, StreamExt};
+use peri_engine::Face;
 use tokio_tungstenite::tungstenite::Message;
 
 mod common;
@@ -33,6 +37,19 @@ async fn server(record_dir: Option<&Path>, limits: Limits) -> TestServer {
         ..Config::default()
     };
     TestServer::run(Server::bind(config).await.unwrap())
+}
+
+/// Like [`server`], with the synthetic face to render with.
+async fn rendering_server(limits: Limits) -> TestServer {
+    let config = Config {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        demo: false,
+        admin_token: Some(ADMIN.to_owned()),
+        limits,
+        ..Config::default()
+    };
+    let face = Face::load_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/faces/synthetic")).unwrap();
+    TestServer::run(Server::bind_with_faces(config, Faces::single("default", Arc::new(face))).await.unwrap())
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -361,4 +378,154 @@ async fn recordings_begin_at_the_first_packet_and_are_capped() {
     assert_eq!(metric(&server.url, "recordings_refused_total").await, 1);
     server.stop().await;
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What the server's own encoder cannot carry in a delta packet as it is — a time more than 2^61
+/// µs past the one it predicts, a time far back, a number jump that at one frame an hour predicts
+/// a time past 2^62 µs — it sends as a key packet: every frame the ingest accepts is relayed
+/// exactly (number and time), the viewer decodes every packet, and the recording reads back whole.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn frames_a_delta_cannot_carry_are_relayed_exactly() {
+    let dir = temp_dir("reach");
+    let server = server(Some(&dir), Limits::default()).await;
+    let token = create_room(&server.url, "reach", false).await;
+    let mut viewer = ViewerClient::connect(&server.url, "reach", None).await.unwrap();
+    let hourly = FrameRate { numerator: 1, denominator: 3600 };
+    let mut ada = ParticipantClient::connect(&server.url, "reach", "ada", &token, None, hourly).await.unwrap();
+    let hour = 3_600_000_000;
+    let last_time = (1u64 << 62) - 1;
+    let sent: Vec<(u32, u64)> = vec![
+        (0, 0),
+        (1, last_time),
+        (2, 5),
+        (3, 3 * hour),
+        (4_000_000_000, 0),
+        (4_000_000_001, hour),
+        (4_000_000_002, last_time),
+        (4_000_000_003, 2),
+    ];
+    // The publisher's packets are all key packets, which carry any number and time.
+    let mut encoder = WireEncoder::new(hourly, WireOptions::default()).unwrap();
+    for (i, &(number, time_us)) in sent.iter().enumerate() {
+        let frame = FapFrame { number, time_us, ..Clip::Talker.frame(i as u32) };
+        encoder.request_key();
+        ada.send_raw(encoder.encode(&frame).unwrap()).await.unwrap();
+    }
+    let relayed = within("every frame relayed", async {
+        let mut relayed = Vec::new();
+        while relayed.len() < sent.len() {
+            match viewer.next_event().await.expect("events") {
+                Event::Frame { frame, .. } => relayed.push((frame.number, frame.time_us)),
+                Event::Undecodable { error, .. } => panic!("a relayed packet does not decode: {error}"),
+                Event::Error { code, message, .. } => panic!("{code}: {message}"),
+                Event::Closed { code, reason } => panic!("closed {code:?} {reason:?}"),
+                _ => {}
+            }
+        }
+        relayed
+    })
+    .await;
+    assert_eq!(relayed, sent);
+    assert!(ada.close().await.is_empty());
+    viewer.close().await;
+    within("the recording closes", async {
+        while recordings(&dir).is_empty() || server.metrics.recordings_open.load(Ordering::Relaxed) > 0 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    let files = recordings(&dir);
+    assert_eq!(files.len(), 1, "{files:?}");
+    let recording = read_recording(&dir.join(&files[0]), u64::MAX).unwrap();
+    assert!(!recording.truncated);
+    let recorded: Vec<(u32, u64)> = recording.frames.iter().map(|f| (f.number, f.time_us)).collect();
+    assert_eq!(recorded, sent);
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `frame` viewers asking for many sizes share renderers: a size snaps up to the next of the
+/// documented sizes (the image header's width and height say which), so 64 viewers of one
+/// stream asking 64 sizes make at most 13 renderers; and one address may hold at most
+/// `limits.max_rendered_viewers_per_ip` rendered viewers (the others are refused, close 1013).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rendered_viewers_share_renderers_and_are_capped_per_address() {
+    let frame_mode = |size: u32| facecast_client::ViewMode {
+        mode: Some("frame".into()),
+        size: Some(size),
+        fps: Some(1),
+        format: Some("png".into()),
+    };
+    let limits = Limits { max_rendered_viewers_per_ip: 64, ..Limits::default() };
+    let shared = rendering_server(limits).await;
+    let token = create_room(&shared.url, "sizes", false).await;
+    let mut ada = ParticipantClient::connect(&shared.url, "sizes", "ada", &token, None, FPS).await.unwrap();
+    ada.send_frame(&talker(0..1)[0]).await.unwrap();
+    let mut viewers = Vec::new();
+    for i in 1..=64u32 {
+        let viewer = ViewerClient::connect_with(&shared.url, "sizes", None, &frame_mode(16 * i)).await.unwrap();
+        viewers.push(viewer);
+    }
+    within("the renderers start", async {
+        while shared.metrics.viewers.load(Ordering::Relaxed) < 64
+            || shared.metrics.renderers.load(Ordering::Relaxed) < 12
+        {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let renderers = shared.metrics.renderers.load(Ordering::Relaxed);
+    assert!(renderers <= 13, "{renderers} renderers for 64 viewers of one stream");
+    // Asked 80 (viewer 5), it gets 96; asked 112 (viewer 7), 128.
+    for (i, expected) in [(4, 96), (6, 128)] {
+        let image = within("an image", async {
+            loop {
+                match viewers[i].next_event().await.expect("events") {
+                    Event::Image(image) => return image,
+                    Event::Closed { code, reason } => panic!("closed {code:?} {reason:?}"),
+                    _ => {}
+                }
+            }
+        })
+        .await;
+        assert_eq!(image.rect, [0, 0, expected, expected]);
+    }
+    for viewer in viewers {
+        viewer.close().await;
+    }
+    drop(ada);
+    shared.stop().await;
+
+    // The default cap: 8 rendered viewers an address; a `fap` viewer is not one of them.
+    let server = rendering_server(Limits::default()).await;
+    let token = create_room(&server.url, "capped", false).await;
+    let _ada = ParticipantClient::connect(&server.url, "capped", "ada", &token, None, FPS).await.unwrap();
+    let mut kept = Vec::new();
+    for i in 1..=8u32 {
+        kept.push(ViewerClient::connect_with(&server.url, "capped", None, &frame_mode(16 * i)).await.unwrap());
+    }
+    let refusal = ViewerClient::connect_with(&server.url, "capped", None, &frame_mode(512)).await.err();
+    let Some(facecast_client::ClientError::Refused { code, message, .. }) = refusal else {
+        panic!("the ninth rendered viewer is admitted: {refusal:?}");
+    };
+    assert_eq!(code, "render_limit", "{message}");
+    assert!(message.contains("max_rendered_viewers_per_ip") && message.contains('8'), "{message}");
+    ViewerClient::connect(&server.url, "capped", None).await.expect("a fap viewer is no rendered viewer").close().await;
+    // A place freed is free again.
+    kept.pop().unwrap().close().await;
+    let again = within("a place again", async {
+        loop {
+            match ViewerClient::connect_with(&server.url, "capped", None, &frame_mode(512)).await {
+                Ok(v) => return v,
+                Err(_) => tokio::time::sleep(Duration::from_millis(20)).await,
+            }
+        }
+    })
+    .await;
+    again.close().await;
+    for viewer in kept {
+        viewer.close().await;
+    }
+    server.stop().await;
 }

@@ -97,6 +97,10 @@ pub struct Limits {
     pub max_render_fps: u32,
     /// Renderers (one per stream and setting being watched) that may run at once, all rooms.
     pub max_renderers: usize,
+    /// `texture` and `frame` viewers one address may have open at once (all rooms); the next is
+    /// refused (`render_limit`, close 1013). With `size` snapping to a few sizes
+    /// (`crate::render::FRAME_SIZES`) this bounds the renderers one client makes per stream.
+    pub max_rendered_viewers_per_ip: usize,
     /// Images one `frame` viewer may have queued; beyond it older ones are dropped.
     pub render_queue_images: usize,
     /// JPEG quality, 1 to 100.
@@ -142,6 +146,7 @@ impl Default for Limits {
             default_render_size: 256,
             max_render_fps: 30,
             max_renderers: 64,
+            max_rendered_viewers_per_ip: 8,
             render_queue_images: 8,
             jpeg_quality: 85,
             max_recording_bytes: 256 * 1024 * 1024,
@@ -235,7 +240,7 @@ impl Config {
     /// Checks the values that would make the server useless or unsafe.
     pub fn check(&self) -> Result<(), ConfigError> {
         let l = &self.limits;
-        let positive: [(&'static str, usize); 12] = [
+        let positive: [(&'static str, usize); 13] = [
             ("limits.max_connections", l.max_connections),
             ("limits.max_connections_per_ip", l.max_connections_per_ip),
             ("limits.max_rooms", l.max_rooms),
@@ -246,6 +251,7 @@ impl Config {
             ("limits.max_fps", l.max_fps as usize),
             ("limits.max_render_fps", l.max_render_fps as usize),
             ("limits.max_renderers", l.max_renderers),
+            ("limits.max_rendered_viewers_per_ip", l.max_rendered_viewers_per_ip),
             ("limits.render_queue_images", l.render_queue_images),
             ("limits.jpeg_quality", usize::from(l.jpeg_quality)),
         ];

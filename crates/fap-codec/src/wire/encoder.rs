@@ -2,7 +2,7 @@
 
 use super::error::WireEncodeError;
 use super::range_coder::RangeEncoder;
-use super::syntax::{KeyParams, MAX_TIME_US, StreamState, code_packet};
+use super::syntax::{KeyParams, MAX_TIME_US, StreamState, code_packet, delta_carries};
 use crate::model::frame::{FapFrame, FrameRate, MAX_FAP_VALUE};
 
 /// Choices for the encoder.
@@ -68,11 +68,20 @@ impl WireEncoder {
     pub fn encode_into(&mut self, frame: &FapFrame, packet: &mut Vec<u8>) -> Result<(), WireEncodeError> {
         packet.clear();
         self.check(frame)?;
-        let key = self.key_requested || (self.options.key_interval > 0 && self.since_key >= self.options.key_interval);
+        // A frame a delta packet cannot carry exactly (a time beyond the time residual's reach of
+        // the predicted one, or a number whose predicted time is past the syntax's range) goes
+        // in a key packet, which carries any number and any time below 2^62 µs.
+        let key = self.key_requested
+            || (self.options.key_interval > 0 && self.since_key >= self.options.key_interval)
+            || !delta_carries(&self.state.header, frame);
         let params = key.then_some(KeyParams { quant: self.options.quant, fps: self.fps });
         let mut enc = RangeEncoder::with_buffer(std::mem::take(packet));
-        let coded = code_packet(&mut enc, &mut self.state, frame, params);
-        debug_assert!(coded.is_ok(), "checked frames always encode: {coded:?}");
+        if code_packet(&mut enc, &mut self.state, frame, params).is_err() {
+            // Not expected for a checked frame; never hand out the partial packet, and start
+            // again at a key packet (the state now needs one).
+            self.key_requested = true;
+            return Err(WireEncodeError::Unencodable { frame: frame.number });
+        }
         self.since_key = if key { 1 } else { self.since_key + 1 };
         self.key_requested = false;
         self.last_number = Some(frame.number);

@@ -92,6 +92,12 @@ pub enum WireEncodeError {
         /// The frame number.
         frame: u32,
     },
+    /// The stream syntax could not carry a frame that passed the checks (not expected: such a
+    /// frame goes in a key packet); no packet was made, and the next one is a key packet.
+    Unencodable {
+        /// The frame number.
+        frame: u32,
+    },
     /// The quantiser factor must be 0..=31.
     BadQuant(u8),
     /// Frame rates need a numerator above 0 and a denominator above 0.
@@ -111,6 +117,7 @@ impl fmt::Display for WireEncodeError {
                 write!(f, "frame {frame}: a field of FAP{fap} is out of its range")
             }
             WireEncodeError::TimeOutOfRange { frame } => write!(f, "frame {frame}: its time is beyond 2^62 µs"),
+            WireEncodeError::Unencodable { frame } => write!(f, "frame {frame}: the stream syntax cannot carry it"),
             WireEncodeError::BadQuant(q) => write!(f, "quantiser {q} is out of 0..=31"),
             WireEncodeError::BadFrameRate => write!(f, "the frame rate must be above 0"),
         }

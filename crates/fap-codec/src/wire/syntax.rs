@@ -247,6 +247,19 @@ fn code_header_inner<C: BitCoder>(
     Ok(Header { key: header_key, seq, time })
 }
 
+/// Whether a delta packet after the packets `h` has coded carries `input`'s number and time
+/// exactly (encoding): there must be a key packet before it, the number must increase, and the time
+/// must lie within the time residual's reach (±2^61 µs, [`i128_to_i64`]) of the time predicted
+/// for that number, which may itself be past 2^62 µs after a long jump at a slow rate. Otherwise
+/// the encoder sends a key packet.
+pub(crate) fn delta_carries(h: &HeaderState, input: &FapFrame) -> bool {
+    if !h.have_key || input.number <= h.prev_seq {
+        return false;
+    }
+    let dt = i128::from(input.time_us) - i128::from(h.predicted_time(input.number));
+    dt == i128::from(i128_to_i64(dt)) && input.time_us < MAX_TIME_US
+}
+
 fn code_packet_inner<C: BitCoder>(
     c: &mut C,
     st: &mut StreamState,

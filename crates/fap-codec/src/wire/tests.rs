@@ -168,6 +168,26 @@ fn the_encoder_refuses_what_the_format_cannot_hold() {
     assert!(WireEncoder::new(FrameRate::per_second(25), WireOptions { quant: 32, key_interval: 0 }).is_err());
 }
 
+/// Numbers and times a delta packet cannot carry exactly (a time more than 2^61 µs from the one
+/// predicted, a jump whose predicted time is past 2^62 µs) go in key packets: they round-trip.
+#[test]
+fn what_a_delta_cannot_carry_goes_in_a_key_packet() {
+    let hourly = FrameRate { numerator: 1, denominator: 3600 };
+    let mut e = WireEncoder::new(hourly, WireOptions::default()).unwrap();
+    let mut d = WireDecoder::new();
+    let last = (1u64 << 62) - 1;
+    let sent =
+        [(0, 0), (1, 7), (2, last), (3, 5), (4_000_000_000, 0), (4_000_000_001, 3_600_000_000), (4_000_000_002, 9)];
+    let mut keys = Vec::new();
+    for (number, time_us) in sent {
+        let packet = e.encode(&FapFrame { number, time_us, ..FapFrame::default() }).unwrap();
+        keys.push(is_key_packet(&packet));
+        let got = d.decode(&packet).unwrap();
+        assert_eq!((got.number, got.time_us), (number, time_us));
+    }
+    assert_eq!(keys, [true, false, true, true, true, false, false]);
+}
+
 #[test]
 fn garbage_packets_give_errors_or_frames_never_panics() {
     let mut s = 99u64;

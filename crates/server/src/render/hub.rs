@@ -6,6 +6,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt;
+use std::net::IpAddr;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
@@ -120,6 +121,27 @@ pub struct RenderHub {
     jobs: Mutex<HashMap<JobKey, Arc<Job>>>,
     /// Bumped whenever a renderer ends, so that streams refused at `max_renderers` are tried again.
     freed: watch::Sender<u64>,
+    /// `texture` and `frame` viewers open, by address (`max_rendered_viewers_per_ip`).
+    viewers_by_ip: Mutex<HashMap<IpAddr, usize>>,
+}
+
+/// A rendered viewer's place under `max_rendered_viewers_per_ip`; freed on drop.
+#[derive(Debug)]
+pub struct RenderedViewer {
+    hub: Arc<RenderHub>,
+    ip: IpAddr,
+}
+
+impl Drop for RenderedViewer {
+    fn drop(&mut self) {
+        let mut counts = lock(&self.hub.viewers_by_ip);
+        if let Some(n) = counts.get_mut(&self.ip) {
+            *n -= 1;
+            if *n == 0 {
+                counts.remove(&self.ip);
+            }
+        }
+    }
 }
 
 /// A viewer following a room's streams with its renderers; stops (and unsubscribes) on drop.
@@ -139,7 +161,20 @@ impl RenderHub {
     pub fn new(faces: Faces, limits: Arc<Limits>, metrics: Arc<Metrics>) -> Self {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let draws = Arc::new(Semaphore::new(cores));
-        RenderHub { faces, limits, metrics, draws, jobs: Mutex::default(), freed: watch::Sender::new(0) }
+        let (jobs, freed, viewers_by_ip) = (Mutex::default(), watch::Sender::new(0), Mutex::default());
+        RenderHub { faces, limits, metrics, draws, jobs, freed, viewers_by_ip }
+    }
+
+    /// A place for one more `texture` or `frame` viewer from `ip`, or `None` when that address
+    /// has `max_rendered_viewers_per_ip` already.
+    pub fn admit_viewer(self: &Arc<Self>, ip: IpAddr) -> Option<RenderedViewer> {
+        let mut counts = lock(&self.viewers_by_ip);
+        let n = counts.entry(ip).or_insert(0);
+        if *n >= self.limits.max_rendered_viewers_per_ip {
+            return None;
+        }
+        *n += 1;
+        Some(RenderedViewer { hub: self.clone(), ip })
     }
 
     /// Whether it has any face to render with.

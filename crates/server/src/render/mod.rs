@@ -22,7 +22,7 @@ use std::fmt;
 
 pub use draw::{RenderError, Rendered, StreamRenderer};
 pub use encode::ImageFormat;
-pub use hub::{Following, RenderHub};
+pub use hub::{Following, RenderHub, RenderedViewer};
 pub use message::{IMAGE_TAG, ImageHeader, ImageKind, image_frame, split_image_frame};
 
 use crate::config::Limits;
@@ -31,6 +31,17 @@ use crate::room::ViewMode;
 
 /// The smallest `size` a `frame` viewer may ask for.
 pub const MIN_SIZE: u32 = 16;
+
+/// The sizes a `frame` renderer draws: a `size` asked for snaps up to the next of these (within
+/// `max_render_size`, which is the largest), so that viewers asking for nearby sizes share one
+/// renderer and a stream has at most this many `frame` sizes drawn for a format and rate.
+pub const FRAME_SIZES: [u32; 13] = [16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024];
+
+/// The size drawn for a viewer asking for `asked` (`MIN_SIZE..=max`): the smallest of
+/// [`FRAME_SIZES`] at least `asked`, or `max` when none of them within `max` is.
+pub fn frame_size(asked: u32, max: u32) -> u32 {
+    FRAME_SIZES.into_iter().find(|&s| s >= asked && s <= max).unwrap_or(max)
+}
 
 /// What a renderer makes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -121,7 +132,7 @@ impl ViewRequest {
                     let max = limits.max_render_fps;
                     return Err(error("fps", format!("{fps}: expected 1 to {max} frames a second")));
                 }
-                RenderMode::Frame { size, fps: hello.fps }
+                RenderMode::Frame { size: frame_size(size, limits.max_render_size), fps: hello.fps }
             }
             _ => RenderMode::Texture,
         };
@@ -161,6 +172,12 @@ mod tests {
         ] {
             assert_eq!(request(json).unwrap_err().field, field, "{json}");
         }
+        let sized = |size: u32| match request(&format!(r#"{{"mode":"frame","size":{size}}}"#)).unwrap().render {
+            Some(RenderSettings { mode: RenderMode::Frame { size, .. }, .. }) => size,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!([16, 17, 100, 256, 257, 1000, 1024].map(sized), [16, 24, 128, 256, 384, 1024, 1024]);
+        assert_eq!((frame_size(300, 300), frame_size(200, 300), frame_size(20, 20)), (300, 256, 20));
         let e = request(r#"{"mode":"frame","size":5000}"#).unwrap_err();
         assert_eq!(e.to_string(), "hello field 'size': 5000: expected 16 to 1024 pixels");
     }

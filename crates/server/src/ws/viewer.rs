@@ -38,6 +38,23 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
             format!("room {}: hello field 'mode': this server has no face to render with; use fap", room.name());
         return refuse(socket, &app, close::POLICY, "bad_mode", message).await;
     }
+    // Each renderer is a `Player` with its buffers: one address holds a bounded number of them
+    // (sizes snap to `FRAME_SIZES`, and it may have `max_rendered_viewers_per_ip` such viewers).
+    let rendered_place = match request.render {
+        Some(_) => match app.renders.admit_viewer(peer.ip()) {
+            Some(place) => Some(place),
+            None => {
+                let limit = app.limits.max_rendered_viewers_per_ip;
+                let message = format!(
+                    "room {}: this address has {limit} texture or frame viewers open \
+                     (max_rendered_viewers_per_ip); close one, or use fap",
+                    room.name()
+                );
+                return refuse(socket, &app, close::TRY_AGAIN_LATER, "render_limit", message).await;
+            }
+        },
+        None => None,
+    };
     let receiver = match room.join_viewer(request.mode) {
         Ok(r) => r,
         Err(e @ JoinError::Closed { .. }) => {
@@ -61,6 +78,7 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
     })
     .await;
     drop(following);
+    drop(rendered_place);
     drop(receiver);
     metrics::dec(&app.metrics.viewers);
     tracing::debug!(room = room.name(), %peer, "viewer left");
