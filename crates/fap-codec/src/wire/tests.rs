@@ -283,3 +283,36 @@ fn the_header_reader_refuses_what_the_decoder_refuses_in_the_header() {
         }
     }
 }
+
+/// `docs/protocol.md` and `wire-format.md` tell a key packet by its first four bytes (big-endian,
+/// zeros past the end) being at least `fb ff f0 40`: that rule is `is_key_packet`, for any bytes.
+#[test]
+fn a_key_packet_is_told_by_its_first_four_bytes() {
+    let rule = |p: &[u8]| {
+        let mut b = [0u8; 4];
+        let n = p.len().min(4);
+        b[..n].copy_from_slice(&p[..n]);
+        u32::from_be_bytes(b) >= 0xFBFF_F040
+    };
+    let mut s = 11u64;
+    let mut cases: Vec<Vec<u8>> = vec![
+        vec![],
+        vec![0xfb, 0xff, 0xf0, 0x40],
+        vec![0xfb, 0xff, 0xf0, 0x3f],
+        vec![0xfc],
+        EXAMPLE_KEY.to_vec(),
+        EXAMPLE_DELTA.to_vec(),
+    ];
+    for _ in 0..20_000 {
+        let len = (lcg(&mut s) % 9) as usize;
+        let mut p: Vec<u8> = (0..len).map(|_| lcg(&mut s) as u8).collect();
+        if !p.is_empty() && lcg(&mut s).is_multiple_of(4) {
+            p[0] = 0xfb; // the byte where the next three decide
+        }
+        cases.push(p);
+    }
+    for p in &cases {
+        assert_eq!(is_key_packet(p), rule(p), "{p:02x?}");
+    }
+    assert!(is_key_packet(&EXAMPLE_KEY) && !is_key_packet(&EXAMPLE_DELTA));
+}
