@@ -394,14 +394,23 @@ export function readVarint(bytes, offset, maxBytes = 5) {
   throw new WireError(`a LEB128 number of at most ${maxBytes} bytes`, { offset });
 }
 
+// A stream id: LEB128 of at most 5 bytes and at most 2^32 - 1, as the Rust readers take it.
+function readStreamId(bytes, offset) {
+  const [value, next] = readVarint(bytes, offset);
+  if (value > 0xffffffff) {
+    throw new WireError(`a stream id of at most 2^32 - 1, found ${value}`, { offset });
+  }
+  return [value, next];
+}
+
 /**
  * A server-to-client binary frame (protocol.md, "Data"): `{stream, packet}` for a packet, or
  * `{image: {stream, kind, format, frame, x, y, width, height, bytes}}` for tag 0.
  */
 export function parseDataFrame(bytes) {
-  const [tag, at] = readVarint(bytes, 0);
+  const [tag, at] = readStreamId(bytes, 0);
   if (tag !== 0) return { stream: tag, packet: bytes.subarray(at) };
-  const [stream, p] = readVarint(bytes, at);
+  const [stream, p] = readStreamId(bytes, at);
   if (bytes.length < p + 14) throw new WireError("an image header of 14 bytes after the stream id", { offset: p });
   const view = new DataView(bytes.buffer, bytes.byteOffset + p, 14);
   const kind = view.getUint8(0);

@@ -78,3 +78,16 @@ test("LEB128 stream tags and the image header (protocol.md)", () => {
   );
   assert.throws(() => parseDataFrame(Uint8Array.from([0, 1, 9, 3, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])), /image kind/);
 });
+
+test("a stream tag is at most five bytes and at most 2^32 - 1, as protocol.md says", () => {
+  const packet = [0x10, 0x8c, 0x72];
+  const top = parseDataFrame(Uint8Array.from([0xff, 0xff, 0xff, 0xff, 0x0f, ...packet]));
+  assert.equal(top.stream, 4294967295);
+  assert.deepEqual([...top.packet], packet);
+  assert.equal(parseDataFrame(Uint8Array.from([0x81, 0x00, ...packet])).stream, 1);
+  const above = Uint8Array.from([0xff, 0xff, 0xff, 0xff, 0x1f, ...packet]);
+  assert.throws(() => parseDataFrame(above), /a stream id of at most 2\^32 - 1/);
+  const six = Uint8Array.from([0x80, 0x80, 0x80, 0x80, 0x80, 0x01, ...packet]);
+  assert.throws(() => parseDataFrame(six), /a LEB128 number of at most 5 bytes/);
+});
+
