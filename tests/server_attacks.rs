@@ -3,7 +3,9 @@
 //! replays scoped to their room, `bad_recording` answers naming only the file given, the flush
 //! interval the help states, recording files made only for sessions that publish, capped in
 //! number, frames the server's encoder cannot put in a delta relayed exactly, and rendered viewers
-//! sharing renderers and capped per address. Every wait is bounded.
+//! sharing renderers and capped per address, and slow HTTP (silent or trickling heads, unfinished
+//! bodies, idle keep-alives) cut at its limits from several addresses while `/healthz` answers.
+//! Every wait is bounded.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -527,5 +529,143 @@ async fn rendered_viewers_share_renderers_and_are_capped_per_address() {
     for viewer in kept {
         viewer.close().await;
     }
+    server.stop().await;
+}
+
+/// Limits small enough to watch the slow-HTTP bounds work (issue 14).
+fn slow_http_limits() -> Limits {
+    Limits {
+        max_connections: 6,
+        max_connections_per_ip: 2,
+        request_head_timeout_ms: 300,
+        request_body_timeout_ms: 400,
+        keep_alive_idle_ms: 500,
+        ..Limits::default()
+    }
+}
+
+/// A TCP connection to `url`'s server from the loopback address `from`.
+async fn connect_from(url: &str, from: [u8; 4]) -> tokio::net::TcpStream {
+    let addr: std::net::SocketAddr = url.trim_start_matches("http://").parse().unwrap();
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.bind(std::net::SocketAddr::from((from, 0))).unwrap();
+    within("connect", socket.connect(addr)).await.unwrap()
+}
+
+/// Reads until the server closes the connection (EOF or reset); returns what it sent.
+async fn until_closed(stream: &mut tokio::net::TcpStream) -> Vec<u8> {
+    use tokio::io::AsyncReadExt;
+    let mut got = Vec::new();
+    let mut buf = [0u8; 1024];
+    loop {
+        match stream.read(&mut buf).await {
+            Ok(0) | Err(_) => return got,
+            Ok(n) => got.extend_from_slice(&buf[..n]),
+        }
+    }
+}
+
+/// How long the server takes to close `stream`, while `trickle` (if any) is written a byte every
+/// 100 ms; bounded.
+async fn time_to_close(mut stream: tokio::net::TcpStream, trickle: Option<&'static [u8]>) -> Duration {
+    use tokio::io::AsyncWriteExt;
+    let start = tokio::time::Instant::now();
+    let (mut read, mut write) = stream.split();
+    let writer = async {
+        if let Some(bytes) = trickle {
+            for b in bytes {
+                if write.write_all(std::slice::from_ref(b)).await.is_err() {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        }
+        std::future::pending::<()>().await;
+    };
+    let reader = async {
+        let mut buf = [0u8; 256];
+        loop {
+            match tokio::io::AsyncReadExt::read(&mut read, &mut buf).await {
+                Ok(0) | Err(_) => break,
+                Ok(_) => {}
+            }
+        }
+    };
+    within("the server closing a slow connection", async {
+        tokio::select! {
+            _ = writer => {}
+            _ = reader => {}
+        }
+    })
+    .await;
+    start.elapsed()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn silent_and_trickling_connections_are_cut_and_healthz_keeps_answering() {
+    let server = server(None, slow_http_limits()).await;
+    let url = server.url.clone();
+    const TRICKLE: &[u8] = b"GET /healthz HTTP/1.1\r\nhost: x\r\nuser-agent: slowloris-slowloris\r\n\r\n";
+    // Three attacking addresses, each with a silent and a trickling socket: every slot taken.
+    let mut attackers = Vec::new();
+    for last in 2..5u8 {
+        let silent = connect_from(&url, [127, 0, 0, last]).await;
+        let trickler = connect_from(&url, [127, 0, 0, last]).await;
+        attackers.push(tokio::spawn(time_to_close(silent, None)));
+        attackers.push(tokio::spawn(time_to_close(trickler, Some(TRICKLE))));
+    }
+    // A healthy client waits for a slot no longer than the head limit (and some slack).
+    let start = tokio::time::Instant::now();
+    let (status, body) =
+        within("healthz during the attack", request_with_token(&url, "GET", "/healthz", "", None)).await.unwrap();
+    assert_eq!((status, body.as_str()), (200, "ok\n"));
+    assert!(start.elapsed() < Duration::from_millis(1500), "healthz took {:?}", start.elapsed());
+    for attacker in attackers {
+        let took = attacker.await.unwrap();
+        assert!(
+            took >= Duration::from_millis(250) && took < Duration::from_millis(1300),
+            "a slow connection lasted {took:?}"
+        );
+    }
+    // A second wave from the same addresses is cut the same way, and healthz still answers.
+    let again = connect_from(&url, [127, 0, 0, 2]).await;
+    let took = time_to_close(again, Some(TRICKLE)).await;
+    assert!(took < Duration::from_millis(1300), "{took:?}");
+    let (status, _) = within("healthz after", request_with_token(&url, "GET", "/healthz", "", None)).await.unwrap();
+    assert_eq!(status, 200);
+    assert!(metric(&url, "http_timeouts_total").await >= 7);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unfinished_body_and_an_idle_keep_alive_are_cut() {
+    use tokio::io::AsyncWriteExt;
+    let server = server(None, slow_http_limits()).await;
+    let url = server.url.clone();
+
+    // A body promised but never finished: answered 408 and closed after the body limit.
+    let mut stream = connect_from(&url, [127, 0, 0, 5]).await;
+    let start = tokio::time::Instant::now();
+    let head = format!(
+        "POST /api/rooms HTTP/1.1\r\nhost: x\r\nauthorization: Bearer {ADMIN}\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n{{\"room\":"
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    let answer = within("the unfinished body", until_closed(&mut stream)).await;
+    let took = start.elapsed();
+    let answer = String::from_utf8_lossy(&answer);
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
+    assert!(took >= Duration::from_millis(350) && took < Duration::from_millis(1400), "{took:?}");
+
+    // A keep-alive connection that goes quiet after one request is closed after its limit.
+    let mut stream = connect_from(&url, [127, 0, 0, 6]).await;
+    stream.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n").await.unwrap();
+    let mut first = [0u8; 12];
+    within("the first answer", tokio::io::AsyncReadExt::read_exact(&mut stream, &mut first)).await.unwrap();
+    assert_eq!(&first, b"HTTP/1.1 200");
+    let start = tokio::time::Instant::now();
+    within("the idle keep-alive closing", until_closed(&mut stream)).await;
+    let took = start.elapsed();
+    assert!(took >= Duration::from_millis(400) && took < Duration::from_millis(1500), "{took:?}");
+    assert!(metric(&url, "http_timeouts_total").await >= 2);
     server.stop().await;
 }

@@ -87,6 +87,14 @@ pub struct Limits {
     /// kernel's autotuning, which may grow to megabytes for a viewer that stops reading; a fixed
     /// size bounds that memory (FAP streams need little: a few kbit/s each).
     pub socket_send_buffer_bytes: Option<u32>,
+    /// How long a connection has, from its start or from the first byte after an idle keep-alive,
+    /// to send a whole request head; a slower or silent one is closed.
+    pub request_head_timeout_ms: u64,
+    /// How long a request's body may take to arrive, from its head; a slower one is answered
+    /// `408` and the connection closed.
+    pub request_body_timeout_ms: u64,
+    /// How long a keep-alive connection may sit idle between requests before it is closed.
+    pub keep_alive_idle_ms: u64,
 
     // The rendered viewer modes (`texture`, `frame`; `crate::render`).
     /// The largest `size` a `frame` viewer may ask for (pixels, square).
@@ -142,6 +150,9 @@ impl Default for Limits {
             close_linger_ms: 2_000,
             shutdown_grace_ms: 5_000,
             socket_send_buffer_bytes: None,
+            request_head_timeout_ms: 10_000,
+            request_body_timeout_ms: 30_000,
+            keep_alive_idle_ms: 30_000,
             max_render_size: 1024,
             default_render_size: 256,
             max_render_fps: 30,
@@ -188,6 +199,18 @@ impl Limits {
     /// `close_linger_ms` as a duration.
     pub fn close_linger(&self) -> Duration {
         Duration::from_millis(self.close_linger_ms)
+    }
+    /// `request_head_timeout_ms` as a duration.
+    pub fn request_head_timeout(&self) -> Duration {
+        Duration::from_millis(self.request_head_timeout_ms)
+    }
+    /// `request_body_timeout_ms` as a duration.
+    pub fn request_body_timeout(&self) -> Duration {
+        Duration::from_millis(self.request_body_timeout_ms)
+    }
+    /// `keep_alive_idle_ms` as a duration.
+    pub fn keep_alive_idle(&self) -> Duration {
+        Duration::from_millis(self.keep_alive_idle_ms)
     }
     /// `shutdown_grace_ms` as a duration.
     pub fn shutdown_grace(&self) -> Duration {
@@ -240,7 +263,7 @@ impl Config {
     /// Checks the values that would make the server useless or unsafe.
     pub fn check(&self) -> Result<(), ConfigError> {
         let l = &self.limits;
-        let positive: [(&'static str, usize); 13] = [
+        let positive: [(&'static str, usize); 16] = [
             ("limits.max_connections", l.max_connections),
             ("limits.max_connections_per_ip", l.max_connections_per_ip),
             ("limits.max_rooms", l.max_rooms),
@@ -254,6 +277,9 @@ impl Config {
             ("limits.max_rendered_viewers_per_ip", l.max_rendered_viewers_per_ip),
             ("limits.render_queue_images", l.render_queue_images),
             ("limits.jpeg_quality", usize::from(l.jpeg_quality)),
+            ("limits.request_head_timeout_ms", usize::try_from(l.request_head_timeout_ms).unwrap_or(usize::MAX)),
+            ("limits.request_body_timeout_ms", usize::try_from(l.request_body_timeout_ms).unwrap_or(usize::MAX)),
+            ("limits.keep_alive_idle_ms", usize::try_from(l.keep_alive_idle_ms).unwrap_or(usize::MAX)),
         ];
         for (field, value) in positive {
             if value == 0 {

@@ -41,6 +41,9 @@ pub struct Metrics {
     /// The highest `packets_dropped_total` exported, so that it never goes down (a receiver
     /// leaving a room no longer listed, say).
     packets_dropped_exported: AtomicU64,
+    /// Connections closed for a request head or body slower than its limit, or a keep-alive idle
+    /// longer than its limit.
+    pub http_timeouts: AtomicU64,
     /// Sockets closed for sending too much, too badly or too slowly reading.
     pub sockets_closed_by_policy: AtomicU64,
     /// Renderers (a stream drawn with one setting for its viewers) running now.
@@ -77,7 +80,7 @@ impl Metrics {
     pub fn render(&self, rooms: usize, queue_high_water: usize, live_dropped: u64) -> String {
         let total = self.packets_dropped_by_departed.load(Ordering::Relaxed) + live_dropped;
         let dropped = AtomicU64::new(self.packets_dropped_exported.fetch_max(total, Ordering::Relaxed).max(total));
-        let rows: [(&str, &str, &str, &AtomicU64); 22] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 23] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -92,6 +95,12 @@ impl Metrics {
             ("socket_writes_total", "counter", "writes of ready messages to sockets", &self.socket_writes),
             ("packets_dropped_total", "counter", "data messages receivers' queues dropped", &dropped),
             ("receiver_queue_overflows_total", "counter", "overflows of receivers' queues", &self.packets_dropped),
+            (
+                "http_timeouts_total",
+                "counter",
+                "connections closed for a slow request or an idle keep-alive",
+                &self.http_timeouts,
+            ),
             ("sockets_closed_by_policy_total", "counter", "sockets closed by a limit", &self.sockets_closed_by_policy),
             ("renderers", "gauge", "renderers running", &self.renderers),
             ("frames_rendered_total", "counter", "frames drawn for frame viewers", &self.frames_rendered),

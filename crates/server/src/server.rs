@@ -1,24 +1,39 @@
 //! The server as a whole: binding, the accept loop with its connection caps, running until a
 //! shutdown signal, and waiting for every socket to say goodbye.
 //!
-//! The accept loop is axum's, fed by [`CappedListener`]: a `Semaphore` holds the total number of
-//! open connections (at the cap, accepting waits, as mini-redis does), and a per-IP count refuses
-//! the excess of one address with a plain `503` before any HTTP is parsed.
+//! The accept loop takes connections from [`CappedListener`]: a `Semaphore` holds the total number
+//! of open connections (at the cap, accepting waits, as mini-redis does), and a per-IP count
+//! refuses the excess of one address with a plain `503` before any HTTP is parsed. Each connection
+//! is served by hyper's HTTP/1 connection (with upgrades, for WebSockets) under the slow-HTTP
+//! deadlines: a [`CappedStream`] closes a connection whose request head takes longer than
+//! `request_head_timeout_ms` or that idles between requests longer than `keep_alive_idle_ms`, and
+//! a request body slower than `request_body_timeout_ms` is answered `408` and its connection
+//! closed. Upgraded connections (WebSockets) have their own timeouts instead.
 
 use std::collections::HashMap;
+use std::convert::Infallible;
 use std::future::Future;
 use std::io;
 use std::net::{IpAddr, SocketAddr};
 use std::pin::Pin;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::task::{Context, Poll};
 use std::time::Duration;
 
-use axum::extract::connect_info::Connected;
-use axum::serve::{IncomingStream, Listener};
+use axum::Router;
+use axum::extract::ConnectInfo;
+use axum::http::{Request, StatusCode, header};
+use axum::response::IntoResponse;
+use axum::serve::Listener;
+use bytes::Bytes;
+use http_body::{Body as HttpBody, Frame, SizeHint};
+use hyper::body::Incoming;
+use hyper_util::rt::TokioIo;
 use tokio::io::{AsyncRead, AsyncWrite, AsyncWriteExt, ReadBuf};
 use tokio::net::{TcpListener, TcpSocket, TcpStream};
-use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
+use tokio::time::{Instant, Sleep};
 
 use crate::auth::{OriginPolicy, Token};
 use crate::config::{Config, Limits};
@@ -146,8 +161,10 @@ impl Server {
         if let Some(ttl) = state.limits.empty_room_ttl() {
             tokio::spawn(expire_rooms(rooms.clone(), ttl, trigger.subscribe()));
         }
-        let listener = CappedListener::new(listener, &state.limits, state.metrics.clone());
-        let app = http::router(state).into_make_service_with_connect_info::<PeerAddr>();
+        let mut listener = CappedListener::new(listener, &state.limits, state.metrics.clone());
+        let body_timeout = state.limits.request_body_timeout();
+        let metrics = state.metrics.clone();
+        let app = http::router(state);
         let fire = trigger.firer();
         let stop = async move {
             signal.await;
@@ -157,7 +174,23 @@ impl Server {
                 room.close_all(close::GOING_AWAY, "server shutting down");
             }
         };
-        axum::serve(listener, app).with_graceful_shutdown(stop).await?;
+        // Every connection task holds a `done` receiver; `closed()` waits for the last to go.
+        let (done_tx, done_rx) = watch::channel(());
+        let (stopping_tx, stopping_rx) = watch::channel(false);
+        tokio::pin!(stop);
+        loop {
+            let (stream, addr) = tokio::select! {
+                accepted = listener.accept() => accepted,
+                () = &mut stop => break,
+            };
+            let conn = Connection { app: app.clone(), addr, body_timeout, metrics: metrics.clone() };
+            tokio::spawn(conn.serve(stream, stopping_rx.clone(), done_rx.clone()));
+        }
+        // The router holds the state, whose `Shutdown` counts as a task until dropped.
+        drop((listener, app));
+        let _ = stopping_tx.send(true);
+        drop(done_rx);
+        done_tx.closed().await;
         if tokio::time::timeout(grace, trigger.wait_for_tasks()).await.is_err() {
             tracing::warn!("sockets still open after {grace:?}; stopping anyway");
         }
@@ -197,9 +230,154 @@ fn listen(addr: SocketAddr, limits: &Limits) -> io::Result<TcpListener> {
 #[derive(Clone, Copy, Debug)]
 pub struct PeerAddr(pub SocketAddr);
 
-impl Connected<IncomingStream<'_, CappedListener>> for PeerAddr {
-    fn connect_info(stream: IncomingStream<'_, CappedListener>) -> Self {
-        PeerAddr(*stream.remote_addr())
+/// What serving one connection needs.
+struct Connection {
+    app: Router,
+    addr: SocketAddr,
+    body_timeout: Duration,
+    metrics: Arc<Metrics>,
+}
+
+impl Connection {
+    /// Serves `stream` until it closes; once `stopping`, lets its request in flight finish and
+    /// closes it. Holds `_done` until then.
+    async fn serve(self, stream: CappedStream, mut stopping: watch::Receiver<bool>, _done: watch::Receiver<()>) {
+        let phase = stream.phase.clone();
+        let Connection { app, addr, body_timeout, metrics } = self;
+        let service = hyper::service::service_fn(move |request: Request<Incoming>| {
+            let (mut app, phase, metrics) = (app.clone(), phase.clone(), metrics.clone());
+            async move {
+                phase.set(Phase::Busy);
+                let late = Arc::new(AtomicBool::new(false));
+                let mut request = request.map(|body| TimedBody::new(body, body_timeout, late.clone()));
+                request.extensions_mut().insert(ConnectInfo(PeerAddr(addr)));
+                let response = match tower_service::Service::call(&mut app, request).await {
+                    Ok(response) => response,
+                    Err(never) => match never {},
+                };
+                let response = if late.load(Ordering::Relaxed) {
+                    metrics::inc(&metrics.http_timeouts);
+                    let headers = [(header::CONNECTION, "close")];
+                    (StatusCode::REQUEST_TIMEOUT, headers, "request body too slow\n").into_response()
+                } else {
+                    response
+                };
+                if response.status() == StatusCode::SWITCHING_PROTOCOLS {
+                    phase.set(Phase::Upgraded);
+                } else {
+                    phase.set(Phase::Idle(Instant::now()));
+                }
+                Ok::<_, Infallible>(response)
+            }
+        });
+        let conn = hyper::server::conn::http1::Builder::new()
+            .keep_alive(true)
+            .serve_connection(TokioIo::new(stream), service)
+            .with_upgrades();
+        tokio::pin!(conn);
+        tokio::select! {
+            result = conn.as_mut() => {
+                if let Err(e) = result {
+                    tracing::debug!(%addr, "connection ended: {e}");
+                }
+                return;
+            }
+            _ = stopping.wait_for(|stopping| *stopping) => conn.as_mut().graceful_shutdown(),
+        }
+        let _ = conn.await;
+    }
+}
+
+/// Where a connection is in its requests, for the slow-HTTP deadlines.
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    /// Waiting for a request head, or reading one, since then.
+    Head(Instant),
+    /// A request is being answered (its body has its own deadline: [`TimedBody`]).
+    Busy,
+    /// Between keep-alive requests, since the last byte written.
+    Idle(Instant),
+    /// A WebSocket now, with its own timeouts.
+    Upgraded,
+}
+
+/// A connection's [`Phase`], shared by its stream and its requests.
+#[derive(Debug)]
+struct PhaseCell {
+    phase: Mutex<Phase>,
+    head: Duration,
+    idle: Duration,
+}
+
+impl PhaseCell {
+    fn set(&self, phase: Phase) {
+        *self.phase.lock().unwrap_or_else(|e| e.into_inner()) = phase;
+    }
+
+    /// Bytes arrived: an idle connection starts its next request head.
+    fn on_read(&self) {
+        let mut phase = self.phase.lock().unwrap_or_else(|e| e.into_inner());
+        if let Phase::Idle(_) = *phase {
+            *phase = Phase::Head(Instant::now());
+        }
+    }
+
+    /// Bytes left: an idle connection (still writing its last answer) is idle from now.
+    fn on_write(&self) {
+        let mut phase = self.phase.lock().unwrap_or_else(|e| e.into_inner());
+        if let Phase::Idle(_) = *phase {
+            *phase = Phase::Idle(Instant::now());
+        }
+    }
+
+    /// When the connection is to be closed unless it moves on.
+    fn deadline(&self) -> Option<Instant> {
+        match *self.phase.lock().unwrap_or_else(|e| e.into_inner()) {
+            Phase::Head(since) => Some(since + self.head),
+            Phase::Idle(since) => Some(since + self.idle),
+            Phase::Busy | Phase::Upgraded => None,
+        }
+    }
+}
+
+/// A request body that fails once `request_body_timeout_ms` has passed since its head, setting
+/// `late` (the answer becomes a `408`).
+struct TimedBody {
+    inner: Incoming,
+    deadline: Pin<Box<Sleep>>,
+    late: Arc<AtomicBool>,
+}
+
+impl TimedBody {
+    fn new(inner: Incoming, timeout: Duration, late: Arc<AtomicBool>) -> Self {
+        TimedBody { inner, deadline: Box::pin(tokio::time::sleep(timeout)), late }
+    }
+}
+
+impl HttpBody for TimedBody {
+    type Data = Bytes;
+    type Error = Box<dyn std::error::Error + Send + Sync>;
+
+    fn poll_frame(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<Option<Result<Frame<Bytes>, Self::Error>>> {
+        let this = &mut *self;
+        match Pin::new(&mut this.inner).poll_frame(cx) {
+            Poll::Ready(frame) => Poll::Ready(frame.map(|f| f.map_err(Into::into))),
+            Poll::Pending => {
+                if this.deadline.as_mut().poll(cx).is_ready() {
+                    this.late.store(true, Ordering::Relaxed);
+                    return Poll::Ready(Some(Err("request body too slow".into())));
+                }
+                Poll::Pending
+            }
+        }
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> SizeHint {
+        self.inner.size_hint()
     }
 }
 
@@ -210,6 +388,8 @@ pub struct CappedListener {
     total: Arc<Semaphore>,
     per_ip: Arc<Mutex<HashMap<IpAddr, usize>>>,
     max_per_ip: usize,
+    head_timeout: Duration,
+    keep_alive_idle: Duration,
     metrics: Arc<Metrics>,
 }
 
@@ -220,6 +400,8 @@ impl CappedListener {
             total: Arc::new(Semaphore::new(limits.max_connections)),
             per_ip: Arc::default(),
             max_per_ip: limits.max_connections_per_ip,
+            head_timeout: limits.request_head_timeout(),
+            keep_alive_idle: limits.keep_alive_idle(),
             metrics,
         }
     }
@@ -263,7 +445,22 @@ impl Listener for CappedListener {
                 continue;
             };
             metrics::inc(&self.metrics.connections_open);
-            return (CappedStream { stream, _permit: permit, _slot: slot }, addr);
+            let now = Instant::now();
+            let phase = Arc::new(PhaseCell {
+                phase: Mutex::new(Phase::Head(now)),
+                head: self.head_timeout,
+                idle: self.keep_alive_idle,
+            });
+            let stream = CappedStream {
+                stream,
+                phase,
+                timer: Box::pin(tokio::time::sleep_until(now + self.head_timeout)),
+                cut: false,
+                metrics: self.metrics.clone(),
+                _permit: permit,
+                _slot: slot,
+            };
+            return (stream, addr);
         }
     }
 
@@ -303,23 +500,60 @@ impl Drop for IpSlot {
     }
 }
 
-/// A TCP connection holding its places under both caps until it closes.
+/// A TCP connection holding its places under both caps until it closes. Reading fails with
+/// `TimedOut` (and hyper closes the connection) once its [`Phase`]'s deadline has passed: a request
+/// head too slow, or a keep-alive idle too long.
 #[derive(Debug)]
 pub struct CappedStream {
     stream: TcpStream,
+    phase: Arc<PhaseCell>,
+    timer: Pin<Box<Sleep>>,
+    cut: bool,
+    metrics: Arc<Metrics>,
     _permit: OwnedSemaphorePermit,
     _slot: IpSlot,
 }
 
 impl AsyncRead for CappedStream {
     fn poll_read(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &mut ReadBuf<'_>) -> Poll<io::Result<()>> {
-        Pin::new(&mut self.stream).poll_read(cx, buf)
+        let this = &mut *self;
+        if this.cut {
+            return Poll::Ready(Err(io::ErrorKind::TimedOut.into()));
+        }
+        let before = buf.filled().len();
+        match Pin::new(&mut this.stream).poll_read(cx, buf) {
+            Poll::Ready(Ok(())) => {
+                if buf.filled().len() > before {
+                    this.phase.on_read();
+                }
+                Poll::Ready(Ok(()))
+            }
+            Poll::Pending => {
+                let Some(deadline) = this.phase.deadline() else { return Poll::Pending };
+                if this.timer.deadline() != deadline {
+                    this.timer.as_mut().reset(deadline);
+                }
+                if this.timer.as_mut().poll(cx).is_pending() {
+                    return Poll::Pending;
+                }
+                this.cut = true;
+                metrics::inc(&this.metrics.http_timeouts);
+                Poll::Ready(Err(io::Error::new(io::ErrorKind::TimedOut, "request too slow or idle too long")))
+            }
+            ready => ready,
+        }
     }
 }
 
 impl AsyncWrite for CappedStream {
     fn poll_write(mut self: Pin<&mut Self>, cx: &mut Context<'_>, buf: &[u8]) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.stream).poll_write(cx, buf)
+        let written = Pin::new(&mut self.stream).poll_write(cx, buf);
+        if let Poll::Ready(Ok(n)) = written
+            && n > 0
+        {
+            self.phase.on_write();
+        }
+        written
     }
 
     fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
@@ -335,7 +569,13 @@ impl AsyncWrite for CappedStream {
         cx: &mut Context<'_>,
         bufs: &[io::IoSlice<'_>],
     ) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.stream).poll_write_vectored(cx, bufs)
+        let written = Pin::new(&mut self.stream).poll_write_vectored(cx, bufs);
+        if let Poll::Ready(Ok(n)) = written
+            && n > 0
+        {
+            self.phase.on_write();
+        }
+        written
     }
 
     fn is_write_vectored(&self) -> bool {
