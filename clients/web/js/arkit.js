@@ -30,9 +30,9 @@ export function arkitValues(table, pose) {
     return Number.isFinite(w) ? f(Math.min(1, Math.max(0, f(w)))) : 0;
   };
   const hasEyes = Boolean(pose.leftEye || pose.rightEye);
+  // The served entries are those the mapping applies (no measured eyeball turns: gaze comes
+  // from the angles or the eyeLook weights, below).
   for (const [shape, fap, value] of table.entries) {
-    // The measured head's eyeballs are not the tracker's: gaze comes from angles or eyeLook.
-    if (fap >= 23 && fap <= 26) continue;
     values[fap - 1] = f(values[fap - 1] + f(weight(shape) * f(value)));
   }
   if (pose.head) {

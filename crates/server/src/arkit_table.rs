@@ -10,7 +10,7 @@ use serde::Serialize;
 struct Table {
     /// The 52 names (ARKit's spelling) in packet order: an entry's `shape` indexes this list.
     blendshapes: Vec<&'static str>,
-    /// `[shape, fap, value at weight 1]`.
+    /// `[shape, fap, value at weight 1]`: the entries the mapping applies.
     entries: Vec<(usize, u8, f32)>,
     /// The FAPs every mapped frame sets.
     mask: Vec<u8>,
@@ -23,11 +23,12 @@ struct Table {
 
 /// The mapping as JSON.
 pub fn json() -> String {
+    let mask = mapping::mapped_faps();
     let table = Table {
         blendshapes: Blendshape::ALL.iter().map(|b| b.arkit_name()).collect(),
-        entries: mapping::table().iter().map(|&(b, fap, v)| (b.index(), fap, v)).collect(),
-        mask: mapping::mapped_faps().iter().collect(),
-        limits: mapping::mapped_faps().iter().map(|fap| fap_codec::fap_limit(fap).unwrap_or(0)).collect(),
+        entries: mapping::applied_entries().map(|&(b, fap, v)| (b.index(), fap, v)).collect(),
+        mask: mask.iter().collect(),
+        limits: mask.iter().map(|fap| fap_codec::fap_limit(fap).unwrap_or(0)).collect(),
         eye_yaw_rad_per_look: mapping::EYE_YAW_RAD_PER_LOOK,
         eye_pitch_rad_per_look: mapping::EYE_PITCH_RAD_PER_LOOK,
     };
@@ -47,6 +48,8 @@ mod tests {
         for fap in [3, 23, 24, 25, 26, 48, 49, 50] {
             assert!(mask.contains(&fap), "{fap}");
         }
-        assert_eq!(t["entries"].as_array().unwrap().len(), mapping::table().len());
+        let entries = t["entries"].as_array().unwrap();
+        assert_eq!(entries.len(), mapping::applied_entries().count());
+        assert!(entries.iter().all(|e| !(23..=26).contains(&e[1].as_u64().unwrap())), "gaze is not the table's");
     }
 }

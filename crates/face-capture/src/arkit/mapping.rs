@@ -97,9 +97,11 @@ pub fn mapped_faps() -> FapMask {
     mask
 }
 
-/// The table's entries: `(blendshape, FAP, the FAP's value at weight 1)`.
-pub fn table() -> &'static [(Blendshape, u8, f32)] {
-    ENTRIES
+/// The table's entries the mapping applies, `(blendshape, FAP, the FAP's value at weight 1)`:
+/// all but FAP23–26, which are how far the measured head's eye targets turn its eyeballs (a
+/// property of that rig rather than of the tracker; gaze comes from angles, see [`fap_values`]).
+pub fn applied_entries() -> impl Iterator<Item = &'static (Blendshape, u8, f32)> {
+    ENTRIES.iter().filter(|&&(_, fap, _)| !(23..=26).contains(&fap))
 }
 
 /// The FAPU of the head the table was measured on (model units), for reference.
@@ -113,9 +115,8 @@ pub fn measured_fapu() -> Fapu {
 /// Weights are clamped to 0..=1, as ARKit defines them (trackers' filters overshoot by a little);
 /// a non-finite weight or angle counts as 0. The eyes' FAP23–26 come from the eye rotations
 /// where the pose has them, else from the eyeLook weights by [`EYE_YAW_RAD_PER_LOOK`] and
-/// [`EYE_PITCH_RAD_PER_LOOK`]: what real ARKit takes show. The table's own FAP23–26 entries
-/// (how far the measured head's eye targets turn its eyeballs, a property of that rig rather
-/// than of the tracker) are not used.
+/// [`EYE_PITCH_RAD_PER_LOOK`]: what real ARKit takes show; the table's own FAP23–26 entries are
+/// not [`applied_entries`].
 pub fn fap_values(pose: &ArkitPose) -> [f32; fap_codec::FAP_COUNT] {
     let mut values = [0.0f32; fap_codec::FAP_COUNT];
     let weight = |b: Blendshape| {
@@ -123,10 +124,7 @@ pub fn fap_values(pose: &ArkitPose) -> [f32; fap_codec::FAP_COUNT] {
         if w.is_finite() { w.clamp(0.0, 1.0) } else { 0.0 }
     };
     let has_eye_angles = pose.left_eye.is_some() || pose.right_eye.is_some();
-    for &(shape, fap, value) in ENTRIES {
-        if (23..=26).contains(&fap) {
-            continue;
-        }
+    for &(shape, fap, value) in applied_entries() {
         values[usize::from(fap - 1)] += weight(shape) * value;
     }
     let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
