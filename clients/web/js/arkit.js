@@ -22,7 +22,8 @@ function au(rad) {
 }
 
 // The FAP values of a pose, before rounding, indexed by FAP number - 1.
-// pose: { weights: 52 numbers in packet order, head, leftEye, rightEye: {yaw, pitch, roll} or null }
+// pose: { weights: 52 numbers in packet order,
+//         head, leftEye, rightEye: {yaw, pitch, roll} or null }
 export function arkitValues(table, pose) {
   const values = new Float32Array(68);
   const weight = (i) => {
