@@ -78,7 +78,8 @@ fn errors(input: &[FapFrame], output: &[FapFrame], fap_quant: u8) -> (usize, i64
 
 #[test]
 fn every_sample_round_trips_losslessly() {
-    for path in common::sample_files() {
+    let Some(files) = common::sample_files() else { return };
+    for path in files {
         let (frames, fps) = load(&path);
         let bytes = fba::encode(&frames, &options(0, fps)).unwrap();
         let stream = fba::decode(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -90,7 +91,8 @@ fn every_sample_round_trips_losslessly() {
 
 #[test]
 fn quantised_samples_stay_within_half_a_step() {
-    for path in common::sample_files() {
+    let Some(files) = common::sample_files() else { return };
+    for path in files {
         let (frames, fps) = load(&path);
         for fap_quant in [1, 4, 8] {
             let bytes = fba::encode(&frames, &options(fap_quant, fps)).unwrap();
@@ -105,7 +107,8 @@ fn quantised_samples_stay_within_half_a_step() {
 
 #[test]
 fn byte_at_a_time_equals_whole_on_every_sample() {
-    for path in common::sample_files() {
+    let Some(files) = common::sample_files() else { return };
+    for path in files {
         let (frames, fps) = load(&path);
         for fap_quant in [0, 4] {
             let bytes = fba::encode(&frames, &options(fap_quant, fps)).unwrap();
@@ -118,7 +121,7 @@ fn byte_at_a_time_equals_whole_on_every_sample() {
 }
 
 fn first_xface() -> Option<(Vec<FapFrame>, FrameRate)> {
-    common::samples_of("xface").first().map(|p| load(p))
+    common::samples_of("xface").map(|files| load(&files[0]))
 }
 
 #[test]
@@ -180,7 +183,7 @@ fn garbage_after_the_end_code_is_an_error() {
 #[test]
 fn xface_bits_per_frame() {
     let mut sums = [0f64; 3];
-    let files = common::samples_of("xface");
+    let files = common::samples_of("xface").unwrap_or_default();
     for path in &files {
         let (frames, fps) = load(path);
         let mut line = format!("{:<14}", path.file_name().unwrap().to_string_lossy());

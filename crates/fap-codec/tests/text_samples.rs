@@ -19,7 +19,7 @@ fn frame_lines(bytes: &[u8]) -> usize {
 
 #[test]
 fn every_sample_parses_with_the_right_frame_count() {
-    let files = common::sample_files();
+    let Some(files) = common::sample_files() else { return };
     for path in &files {
         let bytes = std::fs::read(path).unwrap();
         let file = text::parse(&bytes, &ParseOptions::default()).unwrap_or_else(|e| panic!("{}:{e}", path.display()));
@@ -33,7 +33,8 @@ fn every_sample_parses_with_the_right_frame_count() {
 
 #[test]
 fn xface_files_are_crlf_with_a_windows_path_name() {
-    for path in common::samples_of("xface") {
+    let Some(files) = common::samples_of("xface") else { return };
+    for path in files {
         let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
         assert_eq!(file.line_ending, LineEnding::CrLf);
         assert!(file.header.name.contains('\\'), "{}", file.header.name);
@@ -46,7 +47,8 @@ fn xface_files_are_crlf_with_a_windows_path_name() {
 
 #[test]
 fn greta_name_keeps_its_space_and_fap1_is_one_integer() {
-    for path in common::samples_of("greta") {
+    let Some(files) = common::samples_of("greta") else { return };
+    for path in files {
         let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
         assert_eq!(file.dialect, Dialect::Greta);
         if path.to_string_lossy().contains("AU Interpolation") {
@@ -60,7 +62,8 @@ fn greta_name_keeps_its_space_and_fap1_is_one_integer() {
 
 #[test]
 fn byte_at_a_time_equals_whole_on_every_sample() {
-    for path in common::sample_files() {
+    let Some(files) = common::sample_files() else { return };
+    for path in files {
         let bytes = std::fs::read(&path).unwrap();
         let whole = text::parse(&bytes, &ParseOptions::default()).unwrap();
         let mut d = TextDecoder::new(ParseOptions::default());
@@ -69,4 +72,37 @@ fn byte_at_a_time_equals_whole_on_every_sample() {
         assert_eq!(frames, whole.frames, "{}", path.display());
         assert_eq!(d.header(), Some(&whole.header));
     }
+}
+
+/// A scratch folder holding one file that is not a `.fap` (removed when dropped).
+struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("fap-codec-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("xface")).unwrap();
+        std::fs::write(dir.join("xface").join("anger.FAP.txt"), "2.1 x 25 0\n").unwrap();
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+#[test]
+#[should_panic(expected = "holds no .fap file (a path or filter mistake); it holds: [xface/anger.FAP.txt]")]
+fn a_samples_folder_without_fap_files_fails_instead_of_passing_on_nothing() {
+    let scratch = Scratch::new("no-fap");
+    common::fap_files_in(&scratch.0);
+}
+
+#[test]
+#[should_panic(expected = "no .fap file of player 'xfase'; the players there: [xface]")]
+fn a_misspelt_player_fails_instead_of_passing_on_nothing() {
+    let scratch = Scratch::new("misspelt");
+    std::fs::write(scratch.0.join("xface").join("anger.fap"), "2.1 x 25 0\n").unwrap();
+    common::fap_files_of(&scratch.0, "xfase");
 }

@@ -14,7 +14,8 @@ fn bits_per_frame(file: &text::FapFile, options: WireOptions) -> f64 {
 
 #[test]
 fn every_sample_round_trips_losslessly() {
-    for path in common::sample_files() {
+    let Some(files) = common::sample_files() else { return };
+    for path in files {
         let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
         let bytes =
             wire::encode_file(&file.header.name, file.header.fps, &file.frames, WireOptions::default()).unwrap();
@@ -27,10 +28,7 @@ fn every_sample_round_trips_losslessly() {
 
 #[test]
 fn xface_samples_average_at_most_140_bits_per_frame() {
-    let files = common::samples_of("xface");
-    if files.is_empty() {
-        return;
-    }
+    let Some(files) = common::samples_of("xface") else { return };
     let mut total = 0.0;
     for path in &files {
         let file = text::parse(&std::fs::read(path).unwrap(), &ParseOptions::default()).unwrap();
