@@ -26,6 +26,8 @@ fn samples() -> Vec<Sample> {
         .unwrap_or_default();
     paths.sort();
     if paths.is_empty() {
+        // A folder that is there but yields nothing is a mistake; an absent one is a plain clone.
+        assert!(!dir.exists(), "{}: the folder exists but holds no .fap file", dir.display());
         eprintln!("note: {} is absent; the benchmarks need the Xface samples", dir.display());
     }
     paths
@@ -59,52 +61,71 @@ fn max_error(a: &[FapFrame], b: &[FapFrame]) -> i64 {
     worst
 }
 
+/// The bits per frame of each format on each sample, and the largest error of the lossy ones.
 fn size_report(samples: &[Sample]) {
+    const FBA_QUANTS: [u8; 3] = [0, 1, 4];
+    const WIRE_QUANTS: [u8; 4] = [0, 1, 2, 4];
     eprintln!("size report (bits/frame; Xface samples)");
     eprintln!(
-        "{:<14} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "file", "text", "fba q0", "wire q0", "wire q1", "wire q2", "wire q4"
+        "{:<14} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "file", "text", "fba q0", "fba q1", "fba q4", "wire q0", "wire q1", "wire q2", "wire q4"
     );
-    let mut sums = [0.0f64; 6];
-    let mut errors = [0i64; 3];
+    let mut sums = [0.0f64; 8];
+    let mut fba_errors = [0i64; 3];
+    let mut wire_errors = [0i64; 4];
     for s in samples {
         let n = s.frames.len() as f64;
-        let fba_bytes =
-            fba::encode(&s.frames, &fba::FbaOptions { fps: s.fps, ..fba::FbaOptions::default() }).unwrap().len();
-        let mut row = vec![s.bytes.len() as f64 * 8.0 / n, fba_bytes as f64 * 8.0 / n];
-        for (k, q) in [0u8, 1, 2, 4].into_iter().enumerate() {
+        let mut row = vec![s.bytes.len() as f64 * 8.0 / n];
+        for (k, q) in FBA_QUANTS.into_iter().enumerate() {
+            let opts = fba::FbaOptions { fps: s.fps, fap_quant: q, ..fba::FbaOptions::default() };
+            let bytes = fba::encode(&s.frames, &opts).unwrap();
+            row.push(bytes.len() as f64 * 8.0 / n);
+            let back = fba::decode(&bytes).unwrap().frames;
+            fba_errors[k] = fba_errors[k].max(max_error(&s.frames, &back));
+        }
+        for (k, q) in WIRE_QUANTS.into_iter().enumerate() {
             let packets = wire_packets(s, q);
             let total: usize = packets.iter().map(Vec::len).sum();
             row.push(total as f64 * 8.0 / n);
-            if q > 0 {
-                let mut d = WireDecoder::new();
-                let back: Vec<FapFrame> = packets.iter().map(|p| d.decode(p).unwrap()).collect();
-                errors[k - 1] = errors[k - 1].max(max_error(&s.frames, &back));
-            }
+            let mut d = WireDecoder::new();
+            let back: Vec<FapFrame> = packets.iter().map(|p| d.decode(p).unwrap()).collect();
+            wire_errors[k] = wire_errors[k].max(max_error(&s.frames, &back));
         }
         for (sum, v) in sums.iter_mut().zip(&row) {
             *sum += v;
         }
-        eprintln!(
-            "{:<14} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
-            s.name, row[0], row[1], row[2], row[3], row[4], row[5]
-        );
+        print_row(&s.name, &row);
     }
     let k = samples.len().max(1) as f64;
+    print_row("mean", &sums.map(|v| v / k));
+    let mean_kbit = |bits: f64| bits * samples[0].fps.as_f64() / 1000.0;
     eprintln!(
-        "{:<14} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
-        "mean",
-        sums[0] / k,
-        sums[1] / k,
-        sums[2] / k,
-        sums[3] / k,
-        sums[4] / k,
-        sums[5] / k
+        "mean kbit/s at {} fps: fba q0/q1/q4 {:.2} / {:.2} / {:.2}, wire q0 {:.2}",
+        samples[0].fps,
+        mean_kbit(sums[1] / k),
+        mean_kbit(sums[2] / k),
+        mean_kbit(sums[3] / k),
+        mean_kbit(sums[4] / k)
     );
     eprintln!(
-        "largest error, wire q1/q2/q4: {} / {} / {} FAP units (QP steps: open_jaw {}, head rotation {})",
-        errors[0], errors[1], errors[2], FAP_TABLE[2].quant_step, FAP_TABLE[47].quant_step
+        "largest error, fba q0/q1/q4: {} / {} / {}; wire q0/q1/q2/q4: {} / {} / {} / {} FAP units \
+         (QP steps: open_jaw {}, head rotation {})",
+        fba_errors[0],
+        fba_errors[1],
+        fba_errors[2],
+        wire_errors[0],
+        wire_errors[1],
+        wire_errors[2],
+        wire_errors[3],
+        FAP_TABLE[2].quant_step,
+        FAP_TABLE[47].quant_step
     );
+}
+
+fn print_row(name: &str, row: &[f64]) {
+    let cells: String =
+        row.iter().enumerate().map(|(i, v)| format!(" {v:>w$.1}", w = if i == 0 { 8 } else { 9 })).collect();
+    eprintln!("{name:<14}{cells}");
 }
 
 fn benches(c: &mut Criterion) {

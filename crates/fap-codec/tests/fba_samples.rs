@@ -178,27 +178,20 @@ fn garbage_after_the_end_code_is_an_error() {
     assert_eq!(feed(&bytes, 1).1, Err(e));
 }
 
-/// Bits per frame of the Xface samples: lossless, and at fap_quant 1 and 4 with the largest error.
-/// Run with `--nocapture` to see the table.
+/// What quantising buys on the Xface samples (25 fps, 40–50 FAPs a frame), against a published
+/// figure. Coarser steps shrink every alphabet, so each file must cost strictly fewer bits at
+/// `fap_quant` 1 than lossless and fewer again at 4; and at 4 (every error within 2·QP, checked by
+/// `quantised_samples_stay_within_half_a_step`) each file must stay under 5 kbit/s, the rate
+/// visage quotes for face animation (`shared/reference/mpeg4-fa.md` §5, "Bit rates"). The figures
+/// themselves are in the benchmark's size report (`cargo bench -p fap-codec --bench codec`).
 #[test]
-fn xface_bits_per_frame() {
-    let mut sums = [0f64; 3];
-    let files = common::samples_of("xface").unwrap_or_default();
+fn xface_quantising_pays_and_meets_the_published_rate() {
+    let Some(files) = common::samples_of("xface") else { return };
     for path in &files {
         let (frames, fps) = load(path);
-        let mut line = format!("{:<14}", path.file_name().unwrap().to_string_lossy());
-        for (k, fap_quant) in [0u8, 1, 4].into_iter().enumerate() {
-            let bytes = fba::encode(&frames, &options(fap_quant, fps)).unwrap();
-            let stream = fba::decode(&bytes).unwrap();
-            let (_, worst, _) = errors(&frames, &stream.frames, fap_quant);
-            let bpf = bytes.len() as f64 * 8.0 / frames.len() as f64;
-            sums[k] += bpf;
-            line.push_str(&format!(" q{fap_quant}: {bpf:7.1} bits/frame (max err {worst:4})"));
-        }
-        println!("{line}");
-    }
-    if !files.is_empty() {
-        let n = files.len() as f64;
-        println!("mean           q0: {:7.1}  q1: {:7.1}  q4: {:7.1}", sums[0] / n, sums[1] / n, sums[2] / n);
+        let bits = [0u8, 1, 4].map(|q| fba::encode(&frames, &options(q, fps)).unwrap().len() * 8);
+        assert!(bits[1] < bits[0] && bits[2] < bits[1], "{}: bits at fap_quant 0/1/4: {bits:?}", path.display());
+        let kbit_per_s = bits[2] as f64 / frames.len() as f64 * fps.as_f64() / 1000.0;
+        assert!(kbit_per_s < 5.0, "{}: {kbit_per_s:.2} kbit/s at fap_quant 4", path.display());
     }
 }
