@@ -208,3 +208,32 @@ fn a_closed_pipe_ends_the_output_quietly() {
     assert!(status.success(), "exit {status}: {err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// A `.fap` numbered from 1 (as VREng writes them) converts to a header whose count is above every
+/// frame number, keeping the numbers; `--renumber` starts them at 0, gaps kept; and `--renumber`
+/// is refused for other outputs.
+#[test]
+fn convert_writes_a_count_above_every_frame_number_and_renumbers_on_request() {
+    let dir = temp_dir("numbers");
+    let a = dir.join("a.fap");
+    let mask: String = vec!["0"; 68].join(" ");
+    std::fs::write(&a, format!("2.1 a 10 3\n{mask}\n1\n{mask}\n2\n{mask}\n5\n")).unwrap();
+    let read = |p: &Path| {
+        let text = std::fs::read_to_string(p).unwrap();
+        let header = text.lines().next().unwrap().to_string();
+        let numbers: Vec<String> = text.lines().skip(2).step_by(2).map(str::to_string).collect();
+        (header, numbers)
+    };
+    let kept = dir.join("kept.fap");
+    assert!(facecast(&["fap", "convert", a.to_str().unwrap(), kept.to_str().unwrap()]).status.success());
+    assert_eq!(read(&kept), ("2.1 a 10 6".to_string(), vec!["1".into(), "2".into(), "5".into()]));
+    let from_zero = dir.join("zero.fap");
+    let o = facecast(&["fap", "convert", a.to_str().unwrap(), from_zero.to_str().unwrap(), "--renumber"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&from_zero), ("2.1 a 10 5".to_string(), vec!["0".into(), "1".into(), "4".into()]));
+    let o = facecast(&["fap", "convert", a.to_str().unwrap(), dir.join("x.fcs").to_str().unwrap(), "--renumber"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--renumber applies to .fap text output"), "{}", stderr(&o));
+    let help = stdout(&facecast(&["fap", "convert", "--help"]));
+    assert!(help.contains("--renumber") && help.contains("last number written + 1"), "{help}");
+}

@@ -30,14 +30,18 @@ export function frameLines(frame) {
   return `${mask.join(" ")}\n${values.join(" ")}\n`;
 }
 
-/** A whole file: the header (declaring `frames.length`) and every frame, whose numbers must rise. */
+/**
+ * A whole file: every frame, whose numbers must rise, under a header declaring one above the last
+ * frame number (gaps count), so every number is below the count as Xface's reader needs
+ * (docs/formats.md §1, "Writing").
+ */
 export function fapFile(name, fps, frames) {
   let last = -1;
-  let out = headerLine(name, fps, frames.length);
+  let body = "";
   for (const f of frames) {
     if (f.number <= last) throw new Error(`frame ${f.number} follows frame ${last}: frame numbers must rise`);
     last = f.number;
-    out += frameLines(f);
+    body += frameLines(f);
   }
-  return out;
+  return headerLine(name, fps, last + 1) + body;
 }

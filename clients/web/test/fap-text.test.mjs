@@ -31,4 +31,7 @@ test("names become one token and frame numbers must rise", () => {
   assert.equal(lines[0].split(" ")[30], "1");
   assert.equal(lines[1], "4 -120");
   assert.throws(() => fapFile("x", 25, [a, { ...a, number: 4 }]), /frame 4 follows frame 4: frame numbers must rise/);
+  // Frames 4 and 9 declare 10: one above the last number, gaps counted.
+  assert.equal(fapFile("x", 25, [a, { ...a, number: 9 }]).split("\n")[0], "2.1 x 25 10");
+  assert.equal(fapFile("x", 25, []), "2.1 x 25 0\n");
 });

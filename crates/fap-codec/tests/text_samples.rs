@@ -3,7 +3,7 @@
 mod common;
 
 use fap_codec::FrameDecoder;
-use fap_codec::text::{self, Dialect, LineEnding, ParseOptions, TextDecoder};
+use fap_codec::text::{self, Dialect, LineEnding, ParseOptions, TextDecoder, WriteOptions};
 
 fn frame_lines(bytes: &[u8]) -> usize {
     let content = bytes
@@ -71,6 +71,65 @@ fn byte_at_a_time_equals_whole_on_every_sample() {
         end.unwrap();
         assert_eq!(frames, whole.frames, "{}", path.display());
         assert_eq!(d.header(), Some(&whole.header));
+    }
+}
+
+/// The header count and frame numbers of written text.
+fn count_and_numbers(written: &str) -> (u64, Vec<u32>) {
+    let file = text::parse(written.as_bytes(), &ParseOptions::default()).unwrap();
+    (file.header.declared_frames, file.frames.iter().map(|f| f.number).collect())
+}
+
+/// Every sample, written back in its dialect, declares a count above each of its frame numbers
+/// (Xface's reader stores frame `n` at index `n` of `count`) and reads back to the same frames with
+/// the same numbers. VREng files numbered from 1 are the case that used to break: their count was
+/// the number of frames, one short of the last number.
+#[test]
+fn every_sample_written_back_declares_a_count_above_every_number_and_round_trips() {
+    let Some(files) = common::sample_files() else { return };
+    let mut from_one = Vec::new();
+    for path in &files {
+        let file = text::parse(&std::fs::read(path).unwrap(), &ParseOptions::default()).unwrap();
+        let options = WriteOptions { dialect: file.dialect, ..WriteOptions::default() };
+        let written = text::write(&file.header, &file.frames, &options).unwrap();
+        let (count, numbers) = count_and_numbers(&written);
+        assert!(
+            numbers.iter().all(|&n| u64::from(n) < count),
+            "{}: numbers {numbers:?}, count {count}",
+            path.display()
+        );
+        assert_eq!(count, u64::from(*numbers.last().unwrap()) + 1, "{}", path.display());
+        let back = text::parse(written.as_bytes(), &ParseOptions::default()).unwrap();
+        assert_eq!(back.frames, file.frames, "{}", path.display());
+        if file.frames[0].number > 0 {
+            from_one.push(path.display().to_string());
+        }
+    }
+    // Which samples exercised the fix; the writer's unit tests cover an inline file numbered from 1.
+    eprintln!("samples not numbered from 0: {}", if from_one.is_empty() { "none".into() } else { from_one.join(", ") });
+}
+
+/// The shared VREng samples are numbered from 0; VREng also writes files numbered from 1. Each
+/// sample, moved to start at 1, must be written with a count one above its last number and read
+/// back to the same frames; `Numbering::FromZero` gives back the sample's own numbers.
+#[test]
+fn vreng_samples_numbered_from_one_are_written_so_xface_can_index_them() {
+    let Some(files) = common::samples_of("vreng") else { return };
+    for path in files {
+        let file = text::parse(&std::fs::read(&path).unwrap(), &ParseOptions::default()).unwrap();
+        let mut from_one = file.frames.clone();
+        for f in &mut from_one {
+            f.number += 1;
+            f.time_us = file.header.fps.frame_time_us(u64::from(f.number));
+        }
+        let written = text::write(&file.header, &from_one, &WriteOptions::default()).unwrap();
+        let (count, numbers) = count_and_numbers(&written);
+        assert_eq!(count, from_one.len() as u64 + 1, "{}", path.display());
+        assert!(numbers.iter().all(|&n| u64::from(n) < count), "{}", path.display());
+        assert_eq!(text::parse(written.as_bytes(), &ParseOptions::default()).unwrap().frames, from_one);
+        let options = WriteOptions { numbering: text::Numbering::FromZero, ..WriteOptions::default() };
+        let renumbered = text::write(&file.header, &from_one, &options).unwrap();
+        assert_eq!(text::parse(renumbered.as_bytes(), &ParseOptions::default()).unwrap().frames, file.frames);
     }
 }
 

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use fap_codec::text::{Dialect, LineEnding};
+use fap_codec::text::{Dialect, LineEnding, Numbering};
 use fap_codec::{FAP_COUNT, fap_info, wire};
 use serde::Serialize;
 
@@ -86,10 +86,11 @@ fn build(path: &Path, l: &load::Loaded) -> Result<Report, String> {
     let text_bytes = if l.format == Format::Text {
         l.size
     } else {
-        load::encode(Format::Text, &l.header, &l.frames, Dialect::Reference, 0)?.len()
+        load::encode(Format::Text, &l.header, &l.frames, Dialect::Reference, Numbering::Keep, 0)?.len()
     };
     let text = Rate::of(text_bytes, n, fps);
-    let (fba, fba_error) = match load::encode(Format::Fba, &l.header, &l.frames, Dialect::Reference, 0) {
+    let (fba, fba_error) = match load::encode(Format::Fba, &l.header, &l.frames, Dialect::Reference, Numbering::Keep, 0)
+    {
         Ok(bytes) => (Some(Rate::of(bytes.len(), n, fps)), None),
         Err(e) => (None, Some(e)),
     };

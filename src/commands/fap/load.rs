@@ -5,7 +5,7 @@ use std::path::Path;
 
 use face_capture::GapPolicy;
 use face_capture::livelink::csv;
-use fap_codec::text::{self, Dialect, FapHeader, LineEnding, ParseOptions, WriteOptions};
+use fap_codec::text::{self, Dialect, FapHeader, LineEnding, Numbering, ParseOptions, WriteOptions};
 use fap_codec::{FapFrame, FrameRate, fba, wire};
 
 /// The three file formats.
@@ -175,17 +175,18 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
     }
 }
 
-/// Encodes frames as `format`. `quant` 0 is lossless.
+/// Encodes frames as `format`. `quant` 0 is lossless; `dialect` and `numbering` apply to text.
 pub fn encode(
     format: Format,
     header: &FapHeader,
     frames: &[FapFrame],
     dialect: Dialect,
+    numbering: Numbering,
     quant: u8,
 ) -> Result<Vec<u8>, String> {
     match format {
         Format::Text => {
-            let opts = WriteOptions { dialect, ..WriteOptions::default() };
+            let opts = WriteOptions { dialect, numbering, ..WriteOptions::default() };
             text::write(header, frames, &opts).map(String::into_bytes).map_err(|e| e.to_string())
         }
         Format::Fba => {

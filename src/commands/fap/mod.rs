@@ -34,6 +34,11 @@ pub enum FapCommand {
         /// Quantise (1..=31; step = the FAP's QP × N) for .fba or .fcs output.
         #[arg(long, value_parser = clap::value_parser!(u8).range(1..=31))]
         quant: Option<u8>,
+        /// For .fap output: number the frames from 0 (each number less the first's; gaps kept)
+        /// instead of keeping their numbers. Either way the header's frame count is the last
+        /// number written + 1, so every frame number is below it (Xface stores frame n at index n).
+        #[arg(long)]
+        renumber: bool,
     },
     /// Compare two FAP files frame by frame; exit 0 only when every value is within the tolerance.
     Diff {
@@ -60,7 +65,9 @@ pub enum DialectArg {
 pub fn run(cmd: FapCommand) -> Result<ExitCode, String> {
     match cmd {
         FapCommand::Inspect { file, json } => inspect::run(&file, json),
-        FapCommand::Convert { input, output, dialect, quant } => convert::run(&input, &output, dialect, quant),
+        FapCommand::Convert { input, output, dialect, quant, renumber } => {
+            convert::run(&input, &output, dialect, quant, renumber)
+        }
         FapCommand::Diff { a, b, tolerance } => diff::run(&a, &b, tolerance),
     }
 }

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use facecast_client::{ImageKind, ViewMode, ViewOptions};
-use fap_codec::text::{Dialect, FapHeader};
+use fap_codec::text::{Dialect, FapHeader, Numbering};
 
 use crate::commands::fap::load::{self, Format};
 use crate::out::outln;
@@ -106,7 +106,7 @@ pub fn run(args: ViewArgs) -> Result<ExitCode, String> {
         .map_err(|e| format!("{}: {e}", args.url))?;
     let write_frames = |path: &std::path::Path, format: Format| -> Result<(), String> {
         let header = FapHeader::new(&viewed.name, viewed.fps, viewed.frames.len() as u64);
-        let bytes = load::encode(format, &header, &viewed.frames, Dialect::Reference, 0)
+        let bytes = load::encode(format, &header, &viewed.frames, Dialect::Reference, Numbering::Keep, 0)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         std::fs::write(path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
     };

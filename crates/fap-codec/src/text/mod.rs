@@ -17,7 +17,7 @@ mod writer;
 
 pub use decoder::{ParseOptions, TextDecoder, parse};
 pub use error::{TextError, TextErrorKind};
-pub use writer::{WriteError, WriteOptions, write};
+pub use writer::{Numbering, WriteError, WriteOptions, header_count, write};
 
 use crate::model::frame::{FapFrame, FrameRate};
 
