@@ -33,6 +33,8 @@ fn samples() -> Vec<PathBuf> {
             }
         }
     }
+    // A folder that is there but yields no file is a path or filter mistake, not a skip.
+    assert!(!out.is_empty(), "{}: the folder exists but no player folder in it holds a .fap file", dir.display());
     out.sort();
     out
 }
