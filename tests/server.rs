@@ -295,8 +295,9 @@ async fn an_oversized_message_closes_with_1009() {
         ada.send_raw(vec![0; size]).await.unwrap();
         loop {
             match next(&mut ada).await {
-                Event::Closed { code, .. } => {
+                Event::Closed { code, reason } => {
                     assert_eq!(code, Some(1009), "a message of {size} bytes");
+                    assert_eq!(reason, "message above the limit of 4096 bytes", "one reason on every path");
                     break;
                 }
                 Event::Error { code, .. } => assert_eq!(code, "too_big"),

@@ -103,7 +103,7 @@ async fn metric(url: &str, name: &str) -> u64 {
 }
 
 /// The first error event (skipping frames and joins); panics on a close.
-async fn next_error(client: &mut ParticipantClient) -> (String, String, bool) {
+async fn next_error(client: &mut ParticipantClient) -> (facecast_client::ErrorCode, String, bool) {
     within("an error", async {
         loop {
             match client.next_event().await.expect("events") {
@@ -452,11 +452,11 @@ async fn frames_a_delta_cannot_carry_are_relayed_exactly() {
 /// `limits.max_rendered_viewers_per_ip` rendered viewers (the others are refused, close 1013).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rendered_viewers_share_renderers_and_are_capped_per_address() {
-    let frame_mode = |size: u32| facecast_client::ViewMode {
-        mode: Some("frame".into()),
+    let frame_mode = |size: u32| facecast_client::ViewSettings {
+        mode: facecast_client::ViewMode::Frame,
         size: Some(size),
         fps: Some(1),
-        format: Some("png".into()),
+        format: Some(facecast_client::ImageFormat::Png),
     };
     let limits = Limits { max_rendered_viewers_per_ip: 64, ..Limits::default() };
     let shared = rendering_server(limits).await;

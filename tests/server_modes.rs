@@ -11,7 +11,15 @@ use std::time::{Duration, Instant};
 
 use facecast_client::http::{create_room, request};
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::render::{ImageFormat, ImageHeader, ImageKind, split_image_frame};
+use facecast_protocol::{DataFrame, DataFrameError, ImageFormat, ImageHeader, ImageKind, parse_data_frame};
+
+/// An image data frame's header and image; `None` for a packet's.
+fn split_image_frame(frame: &[u8]) -> Result<Option<(ImageHeader, &[u8])>, DataFrameError> {
+    Ok(match parse_data_frame(frame)? {
+        DataFrame::Image { header, image } => Some((header, image)),
+        DataFrame::Packet { .. } => None,
+    })
+}
 use facecast_server::{Config, Faces, Limits, Server};
 use fap_codec::{FapFrame, FrameRate};
 use futures_util::{SinkExt, StreamExt};

@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use facecast_protocol::ErrorCode;
+
 /// What went wrong talking to a server.
 #[derive(Debug)]
 pub enum ClientError {
@@ -23,8 +25,9 @@ pub enum ClientError {
     Refused {
         /// The room.
         room: String,
-        /// The error code (`bad_token`, `name_taken`, …), or the close code as text.
-        code: String,
+        /// The error code (`bad_token`, `name_taken`, …; one this client does not know is
+        /// [`ErrorCode::Other`]).
+        code: ErrorCode,
         /// The server's words.
         message: String,
     },

@@ -5,7 +5,10 @@ use std::time::Duration;
 use fap_codec::{FapFrame, FrameRate};
 use tokio::time::Instant;
 
-use crate::{ClientError, Event, Image, ImageKind, ParticipantClient, StreamInfo, ViewMode, ViewerClient};
+use crate::{
+    ClientError, ErrorCode, Event, Image, ImageKind, ParticipantClient, StreamInfo, ViewMode, ViewSettings,
+    ViewerClient,
+};
 
 /// How to publish.
 #[derive(Clone, Debug)]
@@ -102,7 +105,7 @@ pub struct ViewOptions {
     pub timeout: Option<Duration>,
     /// The mode to watch in (`fap` by default). In `frame` mode `frames` counts images; in
     /// `texture` mode frames, and the view goes on until the first key image has come too.
-    pub mode: ViewMode,
+    pub mode: ViewSettings,
 }
 
 /// One stream's frames, as a viewer received them.
@@ -136,10 +139,10 @@ fn pick(streams: &[StreamInfo], wanted: Option<&str>, room: &str) -> Result<Opti
 /// leaves, or the socket closes.
 pub async fn view(url: &str, room: &str, options: &ViewOptions) -> Result<Viewed, ClientError> {
     let mut viewer = ViewerClient::connect_with(url, room, options.token.as_deref(), &options.mode).await?;
-    let counts_images = options.mode.mode.as_deref() == Some("frame");
+    let counts_images = options.mode.mode == ViewMode::Frame;
     // A texture viewer's frames are of use with the texture they modulate: it also waits for the
     // first key image (the whole texture), which a renderer may send after a few frames.
-    let needs_key = options.mode.mode.as_deref() == Some("texture");
+    let needs_key = options.mode.mode == ViewMode::Texture;
     let Event::Room { streams, .. } = &viewer.joined else { unreachable!("connect returns the room event") };
     let mut chosen = pick(streams, options.stream.as_deref(), room)?;
     let mut viewed =
@@ -173,7 +176,7 @@ pub async fn view(url: &str, room: &str, options: &ViewOptions) -> Result<Viewed
             Event::Image(image) if chosen.as_ref().is_some_and(|c| c.stream == image.stream) => {
                 viewed.images.push(image);
             }
-            Event::Error { code, message, .. } if code == "bad_mode" || code == "render_unavailable" => {
+            Event::Error { code: code @ (ErrorCode::BadMode | ErrorCode::RenderUnavailable), message, .. } => {
                 return Err(ClientError::Closed {
                     room: room.to_owned(),
                     code: None,

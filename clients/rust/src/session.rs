@@ -6,11 +6,14 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use facecast_protocol::{
+    DataFrame, ErrorCode, Hello, ImageFormat, ImageKind, ServerMessage, StreamId, StreamInfo, ViewMode,
+    parse_data_frame, parse_server_message,
+};
 use fap_codec::wire::{WireDecoder, WireEncoder, WireOptions, is_key_packet};
 use fap_codec::{FapFrame, FrameRate};
 use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
-use serde::Deserialize;
 use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 use tokio_tungstenite::tungstenite::Message;
@@ -26,17 +29,6 @@ pub(crate) type Socket = WebSocketStream<MaybeTlsStream<TcpStream>>;
 /// How many events wait for the caller before the reader stops reading the socket.
 const EVENT_BUFFER: usize = 1024;
 
-/// A stream the room announced.
-#[derive(Clone, Debug, Deserialize, PartialEq, Eq)]
-pub struct StreamInfo {
-    /// Its tag.
-    pub stream: u32,
-    /// The participant's name.
-    pub name: String,
-    /// The face model.
-    pub model: String,
-}
-
 /// Something the server sent.
 // Frames are the common event and are moved, not stored in bulk: boxing them buys nothing.
 #[allow(clippy::large_enum_variant)]
@@ -45,7 +37,7 @@ pub enum Event {
     /// The room as it was at join.
     Room {
         /// Own stream (participants).
-        you: Option<u32>,
+        you: Option<StreamId>,
         /// The streams this socket receives.
         streams: Vec<StreamInfo>,
         /// Viewers in the room.
@@ -56,14 +48,14 @@ pub enum Event {
     /// A participant left.
     Left {
         /// Its tag.
-        stream: u32,
+        stream: StreamId,
         /// Its name.
         name: String,
     },
     /// An error message.
     Error {
-        /// Its code.
-        code: String,
+        /// Its code (one this client does not know is [`ErrorCode::Other`]).
+        code: ErrorCode,
         /// Its text.
         message: String,
         /// Whether the server wants a key packet from this publisher.
@@ -72,7 +64,7 @@ pub enum Event {
     /// A decoded frame of a stream.
     Frame {
         /// The stream's tag.
-        stream: u32,
+        stream: StreamId,
         /// The frame.
         frame: FapFrame,
         /// Whether its packet was a key packet.
@@ -87,7 +79,7 @@ pub enum Event {
     /// A packet that did not decode (a delta before any key packet, say).
     Undecodable {
         /// The stream's tag.
-        stream: u32,
+        stream: StreamId,
         /// Why.
         error: String,
     },
@@ -100,26 +92,15 @@ pub enum Event {
     },
 }
 
-/// What a rendered image is (`docs/protocol.md`, "Data: rendered images").
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ImageKind {
-    /// A whole rendered frame (`frame` mode).
-    Frame,
-    /// The whole composed texture (`texture` mode); the patches that follow apply to it.
-    TextureKey,
-    /// A changed rectangle of the composed texture.
-    TexturePatch,
-}
-
 /// A rendered image as the server sent it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Image {
     /// The stream it shows.
-    pub stream: u32,
+    pub stream: StreamId,
     /// What it is.
     pub kind: ImageKind,
-    /// Its file format: `jpeg`, `webp` or `png`.
-    pub format: &'static str,
+    /// Its file format.
+    pub format: ImageFormat,
     /// The frame number it shows.
     pub frame: u32,
     /// Where it goes: x, y, width, height (a frame: 0, 0, its size).
@@ -130,100 +111,55 @@ pub struct Image {
 
 /// How a viewer asks for the faces (its hello's `mode`, `size`, `fps`, `format`).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct ViewMode {
-    /// `fap` (when `None`), `texture` or `frame`.
-    pub mode: Option<String>,
-    /// `frame`: the images' side, pixels.
+pub struct ViewSettings {
+    /// The mode.
+    pub mode: ViewMode,
+    /// `frame`: the images' side, pixels (the server's default if `None`).
     pub size: Option<u32>,
-    /// `frame`: the most images a second.
+    /// `frame`: the most images a second (the stream's rate if `None`).
     pub fps: Option<u32>,
-    /// `texture` and `frame`: `jpeg`, `webp` or `png`.
-    pub format: Option<String>,
+    /// `texture` and `frame`: the image format (JPEG if `None`).
+    pub format: Option<ImageFormat>,
 }
 
-/// An image data frame's body after its tag 0: stream id (LEB128), kind, format, frame number (u32
-/// LE), rectangle (four u16 LE), the image file. `Err` names the byte that broke it.
-fn image_event(body: &[u8], offset: usize) -> Result<Image, String> {
-    let (stream, rest) = split_tag(body).ok_or(format!("byte {offset}: expected a stream id"))?;
-    let at = offset + body.len() - rest.len();
-    if rest.len() < 14 {
-        return Err(format!("byte {at}: expected kind, format, frame number and rectangle (14 bytes)"));
+impl ViewSettings {
+    /// The viewer's hello, with `token` for a private room.
+    pub fn hello(&self, token: Option<&str>) -> Hello {
+        Hello::viewer(token, self.mode, self.size, self.fps, self.format)
     }
-    let kind = match rest[0] {
-        1 => ImageKind::Frame,
-        2 => ImageKind::TextureKey,
-        3 => ImageKind::TexturePatch,
-        k => return Err(format!("byte {at}: expected an image kind of 1 to 3, found {k}")),
-    };
-    let format = match rest[1] {
-        1 => "jpeg",
-        2 => "webp",
-        3 => "png",
-        f => return Err(format!("byte {}: expected an image format of 1 to 3, found {f}", at + 1)),
-    };
-    let frame = u32::from_le_bytes([rest[2], rest[3], rest[4], rest[5]]);
-    let rect = std::array::from_fn(|i| u16::from_le_bytes([rest[6 + 2 * i], rest[7 + 2 * i]]));
-    Ok(Image { stream, kind, format, frame, rect, bytes: rest[14..].to_vec() })
-}
-
-#[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-enum Control {
-    Room {
-        #[serde(default)]
-        you: Option<u32>,
-        streams: Vec<StreamInfo>,
-        viewers: usize,
-    },
-    Joined(StreamInfo),
-    Left {
-        stream: u32,
-        name: String,
-    },
-    Error {
-        code: String,
-        message: String,
-        #[serde(default)]
-        need_key: bool,
-    },
-}
-
-pub(crate) fn split_tag(frame: &[u8]) -> Option<(u32, &[u8])> {
-    let mut value: u64 = 0;
-    for (i, &b) in frame.iter().enumerate().take(5) {
-        value |= u64::from(b & 0x7f) << (7 * i);
-        if b & 0x80 == 0 {
-            return u32::try_from(value).ok().map(|id| (id, &frame[i + 1..]));
-        }
-    }
-    None
 }
 
 /// What a control message (a text frame) from the server means; a `left` stream's decoder goes.
-pub(crate) fn control_event(text: &str, decoders: &mut HashMap<u32, WireDecoder>) -> Event {
-    match serde_json::from_str::<Control>(text) {
-        Ok(Control::Room { you, streams, viewers }) => Event::Room { you, streams, viewers },
-        Ok(Control::Joined(info)) => Event::Joined(info),
-        Ok(Control::Left { stream, name }) => {
+pub(crate) fn control_event(text: &str, decoders: &mut HashMap<StreamId, WireDecoder>) -> Event {
+    match parse_server_message(text) {
+        Ok(ServerMessage::Room { you, streams, viewers, .. }) => Event::Room { you, streams, viewers },
+        Ok(ServerMessage::Joined(info)) => Event::Joined(info),
+        Ok(ServerMessage::Left { stream, name }) => {
             decoders.remove(&stream);
             Event::Left { stream, name }
         }
-        Ok(Control::Error { code, message, need_key }) => Event::Error { code, message, need_key },
-        Err(e) => {
-            Event::Error { code: "client".into(), message: format!("unreadable control message: {e}"), need_key: false }
-        }
+        Ok(ServerMessage::Error { code, message, need_key }) => Event::Error { code, message, need_key },
+        Err(e) => Event::Error {
+            code: ErrorCode::Other("client".into()),
+            message: format!("unreadable control message: {e}"),
+            need_key: false,
+        },
     }
 }
 
 /// A data message (a binary frame) decoded with its stream's decoder.
-pub(crate) fn data_event(data: &[u8], decoders: &mut HashMap<u32, WireDecoder>) -> Event {
-    match split_tag(data) {
-        None => Event::Undecodable { stream: 0, error: "no stream tag".into() },
-        Some((0, body)) => match image_event(body, data.len() - body.len()) {
-            Ok(image) => Event::Image(image),
-            Err(error) => Event::Undecodable { stream: 0, error: format!("image frame, {error}") },
-        },
-        Some((stream, packet)) => {
+pub(crate) fn data_event(data: &[u8], decoders: &mut HashMap<StreamId, WireDecoder>) -> Event {
+    match parse_data_frame(data) {
+        Err(e) => Event::Undecodable { stream: 0, error: e.to_string() },
+        Ok(DataFrame::Image { header, image }) => Event::Image(Image {
+            stream: header.stream,
+            kind: header.kind,
+            format: header.format,
+            frame: header.frame,
+            rect: header.rect,
+            bytes: image.to_vec(),
+        }),
+        Ok(DataFrame::Packet { stream, packet }) => {
             let decoder = decoders.entry(stream).or_default();
             match decoder.decode(packet) {
                 Ok(frame) => Event::Frame {
@@ -239,8 +175,14 @@ pub(crate) fn data_event(data: &[u8], decoders: &mut HashMap<u32, WireDecoder>) 
     }
 }
 
+/// The event of a close frame (or of a close without one).
+pub(crate) fn closed_event(frame: Option<CloseFrame>) -> Event {
+    let (code, reason) = frame.map_or((None, String::new()), |f| (Some(u16::from(f.code)), f.reason.to_string()));
+    Event::Closed { code, reason }
+}
+
 async fn read_loop(mut stream: SplitStream<Socket>, events: mpsc::Sender<Event>, key_wanted: Arc<AtomicBool>) {
-    let mut decoders: HashMap<u32, WireDecoder> = HashMap::new();
+    let mut decoders: HashMap<StreamId, WireDecoder> = HashMap::new();
     let closed = loop {
         let message = match stream.next().await {
             None => break Event::Closed { code: None, reason: "the connection ended".into() },
@@ -257,11 +199,9 @@ async fn read_loop(mut stream: SplitStream<Socket>, events: mpsc::Sender<Event>,
             }
             Message::Binary(data) => data_event(&data, &mut decoders),
             Message::Close(frame) => {
-                let (code, reason) =
-                    frame.map_or((None, String::new()), |f| (Some(u16::from(f.code)), f.reason.to_string()));
                 // Reading on lets tungstenite answer the close and see the end.
                 while let Some(Ok(_)) = stream.next().await {}
-                break Event::Closed { code, reason };
+                break closed_event(frame);
             }
             Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => continue,
         };
@@ -291,17 +231,57 @@ pub(crate) async fn open_socket(url: &str) -> Result<Socket, tokio_tungstenite::
     Ok(socket)
 }
 
+/// Opens `endpoint` (`participant` or `view`) of `room` on the server at `url` and sends `hello`.
+pub(crate) async fn connect(url: &str, room: &str, endpoint: &str, hello: &Hello) -> Result<Socket, ClientError> {
+    let ws_url = ServerUrl::parse(url)?.socket(room, endpoint);
+    let failed = |error: String| ClientError::Connect { url: ws_url.clone(), error };
+    let mut socket = open_socket(ws_url.as_str()).await.map_err(|e| failed(e.to_string()))?;
+    socket.send(Message::text(hello.to_json())).await.map_err(|e| failed(e.to_string()))?;
+    Ok(socket)
+}
+
+/// A socket waiting for its `room` message: an `error` and then a close before it are the
+/// server's refusal ([`ClientError::Refused`]); a close alone is [`ClientError::Closed`].
+#[derive(Debug)]
+pub(crate) struct Joining {
+    room: String,
+    refusal: Option<(ErrorCode, String)>,
+}
+
+impl Joining {
+    pub(crate) fn new(room: &str) -> Joining {
+        Joining { room: room.to_owned(), refusal: None }
+    }
+
+    /// Takes the next event: `Some(Ok)` with the room message once joined, `Some(Err)` once
+    /// refused or closed, `None` to wait on.
+    pub(crate) fn event(&mut self, event: Event) -> Option<Result<Event, ClientError>> {
+        match event {
+            room @ Event::Room { .. } => Some(Ok(room)),
+            Event::Error { code, message, .. } => {
+                self.refusal = Some((code, message));
+                None
+            }
+            Event::Closed { code, reason } => {
+                let room = std::mem::take(&mut self.room);
+                Some(Err(match self.refusal.take() {
+                    Some((code, message)) => ClientError::Refused { room, code, message },
+                    None => ClientError::Closed { room, code, reason },
+                }))
+            }
+            _ => None,
+        }
+    }
+
+    /// The socket ended with no close frame (or its reader went away).
+    pub(crate) fn ended(self) -> ClientError {
+        ClientError::Closed { room: self.room, code: None, reason: "the connection ended".into() }
+    }
+}
+
 impl Connection {
-    async fn open(url: &str, room: &str, endpoint: &str, hello: serde_json::Value) -> Result<Connection, ClientError> {
-        let server = ServerUrl::parse(url)?;
-        let ws_url = server.socket(room, endpoint);
-        let socket = open_socket(ws_url.as_str())
-            .await
-            .map_err(|e| ClientError::Connect { url: ws_url.clone(), error: e.to_string() })?;
-        let (mut sink, stream) = socket.split();
-        sink.send(Message::text(hello.to_string()))
-            .await
-            .map_err(|e| ClientError::Connect { url: ws_url.clone(), error: e.to_string() })?;
+    async fn open(url: &str, room: &str, endpoint: &str, hello: &Hello) -> Result<Connection, ClientError> {
+        let (sink, stream) = connect(url, room, endpoint, hello).await?.split();
         let (tx, events) = mpsc::channel(EVENT_BUFFER);
         let key_wanted = Arc::new(AtomicBool::new(false));
         tokio::spawn(read_loop(stream, tx, key_wanted.clone()));
@@ -310,27 +290,13 @@ impl Connection {
 
     /// Waits for the room message; an error message and close before it are the refusal.
     async fn joined(&mut self) -> Result<Event, ClientError> {
-        let mut refusal: Option<(String, String)> = None;
-        loop {
-            match self.events.recv().await {
-                Some(room @ Event::Room { .. }) => return Ok(room),
-                Some(Event::Error { code, message, .. }) => refusal = Some((code, message)),
-                Some(Event::Closed { code, reason }) => {
-                    return Err(match refusal {
-                        Some((code, message)) => ClientError::Refused { room: self.room.clone(), code, message },
-                        None => ClientError::Closed { room: self.room.clone(), code, reason },
-                    });
-                }
-                None => {
-                    return Err(ClientError::Closed {
-                        room: self.room.clone(),
-                        code: None,
-                        reason: "reader ended".into(),
-                    });
-                }
-                Some(_) => {}
+        let mut joining = Joining::new(&self.room);
+        while let Some(event) = self.events.recv().await {
+            if let Some(done) = joining.event(event) {
+                return done;
             }
         }
+        Err(joining.ended())
     }
 
     async fn send(&mut self, message: Message) -> Result<(), ClientError> {
@@ -375,11 +341,8 @@ impl ParticipantClient {
         model: Option<&str>,
         fps: FrameRate,
     ) -> Result<ParticipantClient, ClientError> {
-        let mut hello = serde_json::json!({"type": "hello", "name": name, "token": token});
-        if let Some(model) = model {
-            hello["model"] = model.into();
-        }
-        let mut conn = Connection::open(url, room, "participant", hello).await?;
+        let hello = Hello::participant(name, token, model);
+        let mut conn = Connection::open(url, room, "participant", &hello).await?;
         let joined = conn.joined().await?;
         Ok(ParticipantClient { conn, encoder: None, fps, packet: Vec::new(), joined })
     }
@@ -407,8 +370,8 @@ impl ParticipantClient {
 
     /// Sends a chunk of `.fap` text.
     pub async fn send_fap_text(&mut self, text: &str) -> Result<(), ClientError> {
-        let message = serde_json::json!({"type": "fap_text", "text": text});
-        self.conn.send(Message::text(message.to_string())).await
+        let message = facecast_protocol::ClientMessage::FapText { text: text.to_owned() };
+        self.conn.send(Message::text(message.to_json())).await
     }
 
     /// The next event; `None` after [`Event::Closed`].
@@ -451,7 +414,7 @@ impl std::fmt::Debug for ViewerClient {
 impl ViewerClient {
     /// Watches `room` in `fap` mode; `token` is the view token of a private room.
     pub async fn connect(url: &str, room: &str, token: Option<&str>) -> Result<ViewerClient, ClientError> {
-        ViewerClient::connect_with(url, room, token, &ViewMode::default()).await
+        ViewerClient::connect_with(url, room, token, &ViewSettings::default()).await
     }
 
     /// Watches `room` in the mode `mode` asks for.
@@ -459,22 +422,9 @@ impl ViewerClient {
         url: &str,
         room: &str,
         token: Option<&str>,
-        mode: &ViewMode,
+        mode: &ViewSettings,
     ) -> Result<ViewerClient, ClientError> {
-        let mut hello = serde_json::json!({"type": "hello", "mode": mode.mode.as_deref().unwrap_or("fap")});
-        if let Some(token) = token {
-            hello["token"] = token.into();
-        }
-        if let Some(size) = mode.size {
-            hello["size"] = size.into();
-        }
-        if let Some(fps) = mode.fps {
-            hello["fps"] = fps.into();
-        }
-        if let Some(format) = &mode.format {
-            hello["format"] = format.as_str().into();
-        }
-        let mut conn = Connection::open(url, room, "view", hello).await?;
+        let mut conn = Connection::open(url, room, "view", &mode.hello(token)).await?;
         let joined = conn.joined().await?;
         Ok(ViewerClient { conn, joined })
     }

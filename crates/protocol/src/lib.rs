@@ -9,6 +9,7 @@
 //! - [`ErrorCode`]: every code the server sends, its wire name, HTTP status and close code;
 //! - the close codes (`CLOSE_*`) and the fixed close reasons (`REASON_*`), [`close_reason`];
 //! - the viewer modes: [`ViewMode`], [`ImageFormat`], the [`FRAME_SIZES`] a size snaps to;
+//! - the bodies of `POST /api/rooms`: [`RoomRequest`], [`CreatedRoom`];
 //! - data frames, binary: a stream tag (LEB128) and a packet ([`data_frame`],
 //!   [`split_data_frame`]), or tag 0 and an image ([`ImageHeader`], [`image_frame`],
 //!   [`parse_data_frame`]).
@@ -30,6 +31,7 @@ mod close;
 mod code;
 mod control;
 mod data;
+mod http;
 mod view;
 
 pub use close::{
@@ -46,4 +48,5 @@ pub use data::{
     DataFrame, DataFrameError, IMAGE_TAG, ImageFrameError, ImageHeader, ImageKind, MAX_TAG_BYTES, TagError, data_frame,
     image_frame, parse_data_frame, split_data_frame, write_data_frame,
 };
+pub use http::{CreatedRoom, RoomRequest, null_is_default};
 pub use view::{FRAME_SIZES, ImageFormat, MIN_FRAME_SIZE, ViewMode, frame_size};

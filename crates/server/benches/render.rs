@@ -8,8 +8,9 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use facecast_protocol::ImageFormat;
 use facecast_server::render::encode::{crop_rgb, encode_rgb};
-use facecast_server::render::{ImageFormat, RenderMode, RenderSettings, StreamRenderer};
+use facecast_server::render::{RenderMode, RenderSettings, StreamRenderer};
 use fap_codec::FapFrame;
 use image::ImageEncoder;
 use peri_engine::{DrawOptions, Face, Player, Rect};
@@ -32,7 +33,7 @@ fn bench(c: &mut Criterion) {
         let settings = RenderSettings { mode: RenderMode::Frame { size: 512, fps: None }, format };
         let mut r = StreamRenderer::new(1, face.clone(), settings, 85).unwrap();
         let mut step = 0;
-        c.bench_function(&format!("frame 512² drawn + {}", format.name()), |b| {
+        c.bench_function(&format!("frame 512² drawn + {}", format.as_str()), |b| {
             b.iter(|| {
                 step = (step + 1) % 5;
                 black_box(r.render(&smile(step), true).unwrap())

@@ -107,7 +107,7 @@ pub struct Limits {
     pub max_renderers: usize,
     /// `texture` and `frame` viewers one address may have open at once (all rooms); the next is
     /// refused (`render_limit`, close 1013). With `size` snapping to a few sizes
-    /// (`crate::render::FRAME_SIZES`) this bounds the renderers one client makes per stream.
+    /// (`facecast_protocol::FRAME_SIZES`) this bounds the renderers one client makes per stream.
     pub max_rendered_viewers_per_ip: usize,
     /// Images one `frame` viewer may have queued; beyond it older ones are dropped.
     pub render_queue_images: usize,
@@ -292,7 +292,7 @@ impl Config {
         if l.jpeg_quality > 100 {
             return Err(ConfigError::Invalid { field: "limits.jpeg_quality", expected: "1 to 100" });
         }
-        if l.default_render_size < crate::render::MIN_SIZE || l.default_render_size > l.max_render_size {
+        if l.default_render_size < facecast_protocol::MIN_FRAME_SIZE || l.default_render_size > l.max_render_size {
             return Err(ConfigError::Invalid {
                 field: "limits.default_render_size",
                 expected: "at least 16 and at most limits.max_render_size",

@@ -10,15 +10,14 @@ use axum::extract::{ConnectInfo, Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{delete, get, post};
-use serde::{Deserialize, Serialize};
 
 use crate::model_assets::{Asset, PeriView};
-use crate::protocol::ServerMessage;
 use crate::replay;
 use crate::room::Room;
 use crate::rooms::CreateError;
 use crate::server::{AppState, PeerAddr};
 use crate::ws;
+use facecast_protocol::{CreatedRoom, ErrorCode, RoomRequest, ServerMessage};
 
 /// The routes.
 pub fn router(state: Arc<AppState>) -> Router {
@@ -73,7 +72,7 @@ async fn list_models(State(app): State<Arc<AppState>>) -> Response {
 }
 
 fn no_model(model: &str) -> Response {
-    json_error(StatusCode::NOT_FOUND, "no_model", format!("model {model}: the server has no such face"))
+    json_error(ErrorCode::NoModel, format!("model {model}: the server has no such face"))
 }
 
 async fn model_summary(State(app): State<Arc<AppState>>, Path(model): Path<String>) -> Response {
@@ -86,16 +85,16 @@ async fn model_summary(State(app): State<Arc<AppState>>, Path(model): Path<Strin
 async fn model_asset(State(app): State<Arc<AppState>>, Path((model, asset)): Path<(String, String)>) -> Response {
     let Some(kind) = Asset::parse(&asset) else {
         let message = format!("model {model}: asset '{asset}': expected basis, mesh or texture");
-        return json_error(StatusCode::NOT_FOUND, "no_asset", message);
+        return json_error(ErrorCode::NoAsset, message);
     };
     let assets = app.assets.clone();
     let name = model.clone();
     // The first request per model makes its assets (the basis, a JPEG): off the async threads.
     match tokio::task::spawn_blocking(move || assets.bytes(&name, kind)).await {
         Ok(Some(Ok(bytes))) => ([(header::CONTENT_TYPE, kind.content_type())], bytes).into_response(),
-        Ok(Some(Err(e))) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e),
+        Ok(Some(Err(e))) => json_error(ErrorCode::Internal, e),
         Ok(None) => no_model(&model),
-        Err(e) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", format!("model {model}: {e}")),
+        Err(e) => json_error(ErrorCode::Internal, format!("model {model}: {e}")),
     }
 }
 
@@ -105,7 +104,7 @@ async fn peri_image(
 ) -> Response {
     let Some(which) = PeriView::parse(&view) else {
         let message = format!("model {model}, PERI {peri}: '{view}': expected front or side");
-        return json_error(StatusCode::NOT_FOUND, "no_asset", message);
+        return json_error(ErrorCode::NoAsset, message);
     };
     let assets = app.assets.clone();
     let (m, p) = (model.clone(), peri.clone());
@@ -113,31 +112,16 @@ async fn peri_image(
         Ok(Some(png)) => ([(header::CONTENT_TYPE, "image/png")], png).into_response(),
         Ok(None) => {
             let message = format!("model {model}: no PERI '{peri}' with a {view} view");
-            json_error(StatusCode::NOT_FOUND, "no_asset", message)
+            json_error(ErrorCode::NoAsset, message)
         }
-        Err(e) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", format!("model {model}: {e}")),
+        Err(e) => json_error(ErrorCode::Internal, format!("model {model}: {e}")),
     }
 }
 
-/// `POST /api/rooms` body (all optional).
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CreateRoom {
-    room: Option<String>,
-    #[serde(default)]
-    private: bool,
-}
-
-/// `POST /api/rooms` answer.
-#[derive(Debug, Serialize)]
-struct CreatedRoomJson {
-    room: String,
-    token: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    view_token: Option<String>,
-}
-
-fn json_error(status: StatusCode, code: &str, message: impl Into<String>) -> Response {
+/// An error answer: the code's status, and its `error` message as the body.
+fn json_error(code: ErrorCode, message: impl Into<String>) -> Response {
+    let status = code.http_status().and_then(|s| StatusCode::from_u16(s).ok());
+    let status = status.unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
     let body = ServerMessage::error(code, message).to_json();
     (status, [(header::CONTENT_TYPE, "application/json")], body).into_response()
 }
@@ -146,35 +130,33 @@ async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body:
     if let Some(admin) = &app.config.admin_token {
         let offered = bearer(&headers);
         if !offered.is_some_and(|t| crate::auth::Token::from_secret(admin.clone()).matches(t)) {
-            return json_error(StatusCode::UNAUTHORIZED, "bad_token", "creating rooms needs the admin token");
+            return json_error(ErrorCode::BadToken, "creating rooms needs the admin token");
         }
     }
-    let request: CreateRoom = if body.iter().all(u8::is_ascii_whitespace) {
-        CreateRoom::default()
+    let request: RoomRequest = if body.iter().all(u8::is_ascii_whitespace) {
+        RoomRequest::default()
     } else {
         match serde_json::from_slice(&body) {
             Ok(r) => r,
             Err(e) => {
-                return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}"));
+                return json_error(ErrorCode::BadRequest, format!("request body: {e}"));
             }
         }
     };
     match app.rooms.create(request.room.as_deref(), request.private) {
         Ok(created) => {
             tracing::info!(room = created.room.name(), private = request.private, "room created");
-            let answer = CreatedRoomJson {
+            let answer = CreatedRoom {
                 room: created.room.name().to_owned(),
                 token: created.token.expose().to_owned(),
                 view_token: created.view_token.map(|t| t.expose().to_owned()),
             };
             (StatusCode::CREATED, Json(answer)).into_response()
         }
-        Err(e @ CreateError::BadName(_)) => json_error(StatusCode::BAD_REQUEST, "bad_name", e.to_string()),
-        Err(e @ CreateError::Exists(_)) => json_error(StatusCode::CONFLICT, "room_exists", e.to_string()),
-        Err(e @ CreateError::TooMany(_)) => {
-            json_error(StatusCode::SERVICE_UNAVAILABLE, "too_many_rooms", e.to_string())
-        }
-        Err(e @ CreateError::Random(_)) => json_error(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()),
+        Err(e @ CreateError::BadName(_)) => json_error(ErrorCode::BadName, e.to_string()),
+        Err(e @ CreateError::Exists(_)) => json_error(ErrorCode::RoomExists, e.to_string()),
+        Err(e @ CreateError::TooMany(_)) => json_error(ErrorCode::TooManyRooms, e.to_string()),
+        Err(e @ CreateError::Random(_)) => json_error(ErrorCode::Internal, e.to_string()),
     }
 }
 
@@ -193,11 +175,11 @@ fn is_admin(app: &AppState, headers: &HeaderMap) -> bool {
 /// `doing` says what needs it, for the refusal.
 fn owned_room(app: &AppState, headers: &HeaderMap, room: &str, doing: &str) -> Result<Arc<Room>, Response> {
     let Some(room) = app.rooms.get(room) else {
-        return Err(json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")));
+        return Err(json_error(ErrorCode::NoRoom, format!("room {room} does not exist")));
     };
     if !is_admin(app, headers) && !room.check_join_token(bearer(headers)) {
         let message = format!("room {}: {doing} needs the room's join token (or the admin token)", room.name());
-        return Err(json_error(StatusCode::UNAUTHORIZED, "bad_token", message));
+        return Err(json_error(ErrorCode::BadToken, message));
     }
     Ok(room)
 }
@@ -228,11 +210,7 @@ async fn remove_participant(
         tracing::info!(room = room.name(), name, "participant removed");
         StatusCode::NO_CONTENT.into_response()
     } else {
-        json_error(
-            StatusCode::NOT_FOUND,
-            "no_participant",
-            format!("room {}: no participant named '{name}'", room.name()),
-        )
+        json_error(ErrorCode::NoParticipant, format!("room {}: no participant named '{name}'", room.name()))
     }
 }
 
@@ -250,25 +228,11 @@ async fn start_replay(
     };
     let request: replay::ReplayRequest = match serde_json::from_slice(&body) {
         Ok(r) => r,
-        Err(e) => return json_error(StatusCode::BAD_REQUEST, "bad_request", format!("request body: {e}")),
+        Err(e) => return json_error(ErrorCode::BadRequest, format!("request body: {e}")),
     };
     match replay::start(&app, &room, request, is_admin(&app, &headers)).await {
         Ok(started) => (StatusCode::ACCEPTED, Json(started)).into_response(),
-        Err(e) => {
-            let status = match &e {
-                replay::ReplayError::Off => StatusCode::FORBIDDEN,
-                replay::ReplayError::BadFile { .. }
-                | replay::ReplayError::BadName(_)
-                | replay::ReplayError::Empty { .. }
-                | replay::ReplayError::BadRate { .. }
-                | replay::ReplayError::Read { .. } => StatusCode::BAD_REQUEST,
-                replay::ReplayError::OtherRoom { .. } => StatusCode::FORBIDDEN,
-                replay::ReplayError::NotFound { .. } => StatusCode::NOT_FOUND,
-                replay::ReplayError::Join(crate::room::JoinError::NameTaken { .. }) => StatusCode::CONFLICT,
-                replay::ReplayError::TooMany(_) | replay::ReplayError::Join(_) => StatusCode::SERVICE_UNAVAILABLE,
-            };
-            json_error(status, e.code(), format!("room {}: {e}", room.name()))
-        }
+        Err(e) => json_error(e.code(), format!("room {}: {e}", room.name())),
     }
 }
 
@@ -278,14 +242,11 @@ fn admit(app: &AppState, headers: &HeaderMap, room: &str) -> Result<Arc<Room>, R
     let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
     if !app.origins.allows(origin, host) {
         return Err(json_error(
-            StatusCode::FORBIDDEN,
-            "bad_origin",
+            ErrorCode::BadOrigin,
             format!("origin {} is not allowed to connect", origin.unwrap_or("")),
         ));
     }
-    app.rooms
-        .get(room)
-        .ok_or_else(|| json_error(StatusCode::NOT_FOUND, "no_room", format!("room {room} does not exist")))
+    app.rooms.get(room).ok_or_else(|| json_error(ErrorCode::NoRoom, format!("room {room} does not exist")))
 }
 
 /// How much a socket reads at once. tungstenite zeroes this much of its read buffer before every

@@ -3,6 +3,7 @@
 //! the FAP table's ranges, the per-stream frame-rate cap and the count of bad messages.
 //! No I/O: the socket code feeds messages in and acts on what comes out.
 
+use facecast_protocol::ErrorCode;
 use std::collections::VecDeque;
 use std::fmt;
 use std::time::{Duration, Instant};
@@ -56,12 +57,12 @@ pub enum InputError {
 
 impl InputError {
     /// The protocol's error code.
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            InputError::Packet { .. } => "bad_frame",
-            InputError::Text { .. } => "bad_text",
-            InputError::BadRate { .. } => "bad_rate",
-            InputError::OutOfRange { .. } => "out_of_range",
+            InputError::Packet { .. } => ErrorCode::BadFrame,
+            InputError::Text { .. } => ErrorCode::BadText,
+            InputError::BadRate { .. } => ErrorCode::BadRate,
+            InputError::OutOfRange { .. } => ErrorCode::OutOfRange,
         }
     }
 
@@ -275,7 +276,7 @@ mod tests {
         let e = ingest.packet(&enc.encode(&f).unwrap()).unwrap_err();
         assert_eq!(e.to_string(), "room demo, stream ada: frame 1: FAP3 (open_jaw) = 8000 is outside -7440..=7440");
         let e = ingest.packet(&[0; 16 * 1024 + 1]).unwrap_err();
-        assert_eq!(e.code(), "bad_frame");
+        assert_eq!(e.code(), ErrorCode::BadFrame);
         assert!(e.needs_key());
         assert_eq!(
             e.to_string(),
@@ -284,7 +285,7 @@ mod tests {
         f.number = 2;
         let mut fresh = Ingest::new("demo", "ada", 25, 3, Duration::from_secs(10));
         let delta = enc.encode(&f).unwrap();
-        assert_eq!(fresh.packet(&delta).unwrap_err().code(), "bad_frame", "a delta before any key packet");
+        assert_eq!(fresh.packet(&delta).unwrap_err().code(), ErrorCode::BadFrame, "a delta before any key packet");
     }
 
     #[test]
@@ -304,7 +305,7 @@ mod tests {
         let fps = FrameRate { numerator: u32::MAX, denominator: 1 };
         let mut enc = WireEncoder::new(fps, WireOptions::default()).unwrap();
         let e = ingest.packet(&enc.encode(&FapFrame::default()).unwrap()).unwrap_err();
-        assert_eq!((e.code(), e.needs_key()), ("bad_rate", true));
+        assert_eq!((e.code(), e.needs_key()), (ErrorCode::BadRate, true));
         assert_eq!(
             e.to_string(),
             "room demo, stream ada: frame rate 4294967295/1 is outside 1/3600 to 100/1 frames per second"
@@ -320,7 +321,7 @@ mod tests {
         let (b, e) = ingest.text(&src[30..]);
         assert_eq!(b.len(), 1);
         assert_eq!(b[0].0.get(3), Some(120));
-        assert_eq!(e.map(|e| e.code()), Some("out_of_range"));
+        assert_eq!(e.map(|e| e.code()), Some(ErrorCode::OutOfRange));
     }
 
     #[test]

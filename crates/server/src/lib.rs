@@ -20,7 +20,8 @@
 //! - [`http`]: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/api/models`, and the WebSocket upgrades.
 //! - [`web`]: the browser viewer (`clients/web/`) embedded: `/`, `/rooms/{room}`, `/web/...`.
 //! - [`ws`]: socket sessions: the shared session loop, and one file each for `participant` and `viewer`.
-//! - [`protocol`]: the control messages (JSON) and data frames (stream tag + packet); no I/O.
+//! - the protocol itself (messages, error codes, close codes, data frames) is the
+//!   `facecast-protocol` crate, shared with the clients.
 //! - [`ingest`]: a publisher's input checked: packets decoded, `.fap` text parsed, FAP ranges, the
 //!   frame-rate cap, the bad-message count; no I/O.
 //! - [`rooms`]: the registry of rooms and their names; [`room`]: one room's streams and receivers,
@@ -56,7 +57,6 @@ pub mod http;
 pub mod ingest;
 pub mod metrics;
 pub mod model_assets;
-pub mod protocol;
 pub mod receiver;
 pub mod record;
 pub mod render;

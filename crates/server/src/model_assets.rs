@@ -10,8 +10,8 @@ use peri_engine::{Face, Rect};
 use serde::Serialize;
 
 use crate::faces::Faces;
-use crate::render::ImageFormat;
 use crate::render::encode::{EncodeError, crop_rgb, encode_rgb};
+use facecast_protocol::ImageFormat;
 
 /// The magic of the mesh asset.
 pub const MESH_MAGIC: [u8; 4] = *b"FCMS";

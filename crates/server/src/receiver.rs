@@ -13,7 +13,7 @@ use std::sync::Mutex;
 use bytes::Bytes;
 use tokio::sync::Notify;
 
-use crate::protocol::{StreamId, close};
+use facecast_protocol::{CLOSE_POLICY, REASON_SLOW_RECEIVER, StreamId};
 
 /// Something for the socket to send.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -165,7 +165,7 @@ impl ReceiverQueue {
             return;
         }
         if s.control_len >= self.max_control {
-            s.closed = Some(CloseReason { code: close::POLICY, reason: "receiver too slow".to_owned() });
+            s.closed = Some(CloseReason { code: CLOSE_POLICY, reason: REASON_SLOW_RECEIVER.to_owned() });
         } else {
             s.items.push_back(Outgoing::Control(message));
             s.control_len += 1;
@@ -240,6 +240,7 @@ impl ReceiverQueue {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use facecast_protocol::{CLOSE_NORMAL, CLOSE_TOO_BIG};
 
     fn data(b: u8) -> Bytes {
         Bytes::from(vec![b])
@@ -301,12 +302,12 @@ mod tests {
         let q = ReceiverQueue::new(10, 2);
         q.push_data(1, data(0), true);
         q.push_control(Bytes::from_static(b"a"));
-        q.close(close::TOO_BIG, "too big");
-        q.close(close::NORMAL, "later reasons lose");
+        q.close(CLOSE_TOO_BIG, "too big");
+        q.close(CLOSE_NORMAL, "later reasons lose");
         assert_eq!(drain(&q).await, vec![Outgoing::Control(Bytes::from_static(b"a"))]);
         let mut out = Vec::new();
         let reason = q.next_batch(&mut out, 10).await.unwrap_err();
-        assert_eq!(reason.code, close::TOO_BIG);
+        assert_eq!(reason.code, CLOSE_TOO_BIG);
         let slow = ReceiverQueue::new(10, 1);
         slow.push_control(Bytes::from_static(b"a"));
         slow.push_control(Bytes::from_static(b"b"));

@@ -20,12 +20,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::ingest::{rate_error, rate_in_bounds};
 use crate::metrics::{self, Metrics};
-use crate::protocol::StreamId;
 use crate::record::{RecordError, read_recording, sanitize};
 use crate::room::{JoinError, Publisher, Room, frame_interval};
-use crate::rooms::is_valid_name;
 use crate::server::AppState;
 use crate::shutdown::Shutdown;
+use facecast_protocol::is_valid_name;
+use facecast_protocol::{ErrorCode, StreamId};
 
 /// `POST /api/rooms/{room}/replay` body.
 #[derive(Clone, Debug, Deserialize)]
@@ -37,7 +37,7 @@ pub struct ReplayRequest {
     #[serde(default)]
     pub name: Option<String>,
     /// Start again after the last frame, until the server stops.
-    #[serde(default, rename = "loop")]
+    #[serde(default, rename = "loop", deserialize_with = "facecast_protocol::null_is_default")]
     pub looping: bool,
 }
 
@@ -113,18 +113,18 @@ pub enum ReplayError {
 
 impl ReplayError {
     /// The protocol's error code.
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            ReplayError::Off => "replay_off",
-            ReplayError::BadFile { .. } => "bad_file",
-            ReplayError::NotFound { .. } => "no_file",
-            ReplayError::BadName(_) => "bad_name",
-            ReplayError::TooMany(_) => "too_many_replays",
-            ReplayError::OtherRoom { .. } => "other_room",
-            ReplayError::Read { .. } | ReplayError::Empty { .. } | ReplayError::BadRate { .. } => "bad_recording",
-            ReplayError::Join(JoinError::NameTaken { .. }) => "name_taken",
-            ReplayError::Join(JoinError::Full { .. }) => "room_full",
-            ReplayError::Join(JoinError::Closed { .. }) => "no_room",
+            ReplayError::Off => ErrorCode::ReplayOff,
+            ReplayError::BadFile { .. } => ErrorCode::BadFile,
+            ReplayError::NotFound { .. } => ErrorCode::NoFile,
+            ReplayError::BadName(_) => ErrorCode::BadName,
+            ReplayError::TooMany(_) => ErrorCode::TooManyReplays,
+            ReplayError::OtherRoom { .. } => ErrorCode::OtherRoom,
+            ReplayError::Read { .. } | ReplayError::Empty { .. } | ReplayError::BadRate { .. } => {
+                ErrorCode::BadRecording
+            }
+            ReplayError::Join(e) => e.code(),
         }
     }
 }
@@ -345,9 +345,9 @@ mod tests {
         assert_eq!(resolve(&dir, "ok.fcs").unwrap(), dir.canonicalize().unwrap().join("ok.fcs"));
         for bad in ["../secret.fcs", "/etc/passwd", "sub/ok.fcs", "..", ".hidden.fcs", "ok.fap", ""] {
             let e = resolve(&dir, bad).unwrap_err();
-            assert_eq!(e.code(), "bad_file", "{bad}: {e}");
+            assert_eq!(e.code(), ErrorCode::BadFile, "{bad}: {e}");
         }
-        assert_eq!(resolve(&dir, "absent.fcs").unwrap_err().code(), "no_file");
+        assert_eq!(resolve(&dir, "absent.fcs").unwrap_err().code(), ErrorCode::NoFile);
         #[cfg(unix)]
         {
             let _ = std::fs::remove_file(dir.join("out.fcs"));

@@ -28,38 +28,9 @@ use tokio::sync::watch;
 use crate::auth::Token;
 use crate::config::Limits;
 use crate::metrics::{self, Metrics};
-use crate::protocol::{ServerMessage, StreamId, StreamInfo, close, data_frame};
 use crate::receiver::{Pushed, ReceiverQueue};
 use crate::record::{RecordSink, SinkState};
-
-/// How a viewer wants its faces. `Texture` and `Frame` are rendered by `crate::render`, once per
-/// stream and setting, from each stream's [`StreamFeed`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ViewMode {
-    /// The stream's packets, shared bytes; the viewer renders.
-    Fap,
-    /// The stream's packets for geometry, and the PERI-composed texture's changed rectangles.
-    Texture,
-    /// Whole rendered frames only (no packets).
-    Frame,
-}
-
-impl ViewMode {
-    /// The mode a hello names (`None`: `fap`).
-    pub fn parse(name: Option<&str>) -> Option<ViewMode> {
-        match name.unwrap_or("fap") {
-            "fap" => Some(ViewMode::Fap),
-            "texture" => Some(ViewMode::Texture),
-            "frame" => Some(ViewMode::Frame),
-            _ => None,
-        }
-    }
-
-    /// Whether its receivers get the stream's packets.
-    fn gets_packets(self) -> bool {
-        !matches!(self, ViewMode::Frame)
-    }
-}
+use facecast_protocol::{CLOSE_POLICY, ErrorCode, ServerMessage, StreamId, StreamInfo, ViewMode, data_frame};
 
 /// A stream's latest relayed frame and its rate (`None` before the first), replaced on every
 /// publish: a reader that falls behind sees only the newest (latest wins), and nobody waits.
@@ -98,6 +69,12 @@ pub enum JoinError {
         /// `participants` or `viewers`.
         what: &'static str,
     },
+    /// The room has given out every stream id (1 to 2^32 − 1): ids are never reused while a room
+    /// exists, so it takes no more participants; deleting it and making it again starts over.
+    Exhausted {
+        /// The room.
+        room: String,
+    },
 }
 
 impl fmt::Display for JoinError {
@@ -108,11 +85,27 @@ impl fmt::Display for JoinError {
             }
             JoinError::Full { room, limit, what } => write!(f, "room {room}: full ({limit} {what})"),
             JoinError::Closed { room } => write!(f, "room {room} was closed"),
+            JoinError::Exhausted { room } => write!(
+                f,
+                "room {room}: every stream id (1 to 2^32 - 1) has been given out; delete the room and make it again"
+            ),
         }
     }
 }
 
 impl std::error::Error for JoinError {}
+
+impl JoinError {
+    /// Its code on the wire.
+    pub fn code(&self) -> ErrorCode {
+        match self {
+            JoinError::NameTaken { .. } => ErrorCode::NameTaken,
+            JoinError::Closed { .. } => ErrorCode::NoRoom,
+            JoinError::Full { .. } => ErrorCode::RoomFull,
+            JoinError::Exhausted { .. } => ErrorCode::RoomExhausted,
+        }
+    }
+}
 
 /// Why a frame was not published.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -166,7 +159,7 @@ impl Stream {
         let fps = self.fps?;
         // A fresh encoder's first packet is a key packet; the frame was encoded once already.
         let packet = WireEncoder::new(fps, WireOptions::default()).and_then(|mut e| e.encode(&frame)).ok()?;
-        let bytes = data_frame(self.info.stream, &packet);
+        let bytes = Bytes::from(data_frame(self.info.stream, &packet));
         self.joiner_key = Some((frame.number, bytes.clone()));
         Some(bytes)
     }
@@ -190,7 +183,9 @@ struct ReceiverEntry {
 
 #[derive(Debug, Default)]
 struct RoomState {
-    next_stream: StreamId,
+    /// The id of the next participant to join: above [`StreamId::MAX`] once the room has given
+    /// out every id.
+    next_stream: u64,
     next_receiver: u64,
     streams: BTreeMap<StreamId, Stream>,
     receivers: BTreeMap<u64, ReceiverEntry>,
@@ -207,7 +202,7 @@ impl RoomState {
     }
 
     fn broadcast_control(&self, message: &ServerMessage, except: Option<u64>) {
-        let bytes = message.to_json();
+        let bytes = Bytes::from(message.to_json());
         for (id, r) in &self.receivers {
             if Some(*id) != except {
                 r.queue.push_control(bytes.clone());
@@ -316,7 +311,7 @@ impl Room {
         stream.removed.send_replace(true);
         let id = stream.info.stream;
         for r in s.receivers.values().filter(|r| r.own == Some(id)) {
-            r.queue.close(close::POLICY, reason);
+            r.queue.close(CLOSE_POLICY, reason);
         }
         true
     }
@@ -407,7 +402,8 @@ impl Room {
         let streams: Vec<StreamInfo> =
             s.streams.values().filter(|st| Some(st.info.stream) != own).map(|st| st.info.clone()).collect();
         let viewers = s.viewers + usize::from(is_viewer);
-        queue.push_control(ServerMessage::Room { room: self.name.clone(), you: own, streams, viewers }.to_json());
+        queue
+            .push_control(ServerMessage::Room { room: self.name.clone(), you: own, streams, viewers }.to_json().into());
         for stream in s.streams.values_mut() {
             if Some(stream.info.stream) == own || !packets {
                 continue;
@@ -443,7 +439,9 @@ impl Room {
                 what: "participants",
             });
         }
-        let id = s.next_stream;
+        let Ok(id) = StreamId::try_from(s.next_stream) else {
+            return Err(JoinError::Exhausted { room: self.name.clone() });
+        };
         s.next_stream += 1;
         let info = StreamInfo { stream: id, name: name.to_owned(), model: model.to_owned() };
         s.broadcast_control(&ServerMessage::Joined(info.clone()), None);
@@ -514,7 +512,7 @@ impl Room {
         let encoder = stream.encoder.as_mut().expect("set above");
         encoder.encode_into(frame, &mut stream.packet).map_err(error)?;
         let key = fap_codec::wire::is_key_packet(&stream.packet);
-        let bytes = data_frame(stream_id, &stream.packet);
+        let bytes = Bytes::from(data_frame(stream_id, &stream.packet));
         stream.last_frame = Some(*frame);
         stream.latest.send_replace(Some((*frame, fps)));
         if let Some(sink) = &mut stream.recorder {
@@ -719,7 +717,7 @@ mod tests {
         items
             .iter()
             .filter_map(|i| match i {
-                Outgoing::Data(b) => Some(dec.decode(crate::protocol::split_data_frame(b).unwrap().1).unwrap()),
+                Outgoing::Data(b) => Some(dec.decode(facecast_protocol::split_data_frame(b).unwrap().1).unwrap()),
                 Outgoing::Control(_) => None,
             })
             .collect()
@@ -743,7 +741,7 @@ mod tests {
         assert_eq!(early_frames, (0..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
         let items = take(late.queue()).await;
         let Outgoing::Data(first) = &items[1] else { panic!("room message, then data: {items:?}") };
-        assert!(fap_codec::wire::is_key_packet(crate::protocol::split_data_frame(first).unwrap().1));
+        assert!(fap_codec::wire::is_key_packet(facecast_protocol::split_data_frame(first).unwrap().1));
         let late_frames = decode_all(&items, &mut WireDecoder::new());
         assert_eq!(late_frames, (2..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
     }
@@ -778,10 +776,23 @@ mod tests {
         let ada_stream = ada.publisher.stream();
         drop(ada);
         let told = take(ben.receiver.queue()).await;
-        let left = ServerMessage::Left { stream: ada_stream, name: "ada".into() }.to_json();
+        let left = Bytes::from(ServerMessage::Left { stream: ada_stream, name: "ada".into() }.to_json());
         assert_eq!(told.last(), Some(&Outgoing::Control(left)));
         let again = room.join_participant("ada", "default").unwrap();
         assert_ne!(again.publisher.stream(), ada_stream, "stream ids are not reused");
+    }
+
+    #[tokio::test]
+    async fn the_last_stream_id_is_given_out_once_and_then_joins_are_refused() {
+        let room = room();
+        room.lock().next_stream = u64::from(StreamId::MAX);
+        let last = room.join_participant("ada", "default").unwrap();
+        assert_eq!(last.publisher.stream(), StreamId::MAX);
+        let refused = room.join_participant("ben", "default").unwrap_err();
+        assert!(matches!(refused, JoinError::Exhausted { .. }), "{refused:?}");
+        drop(last);
+        let e = room.join_participant("ada", "default").unwrap_err();
+        assert!(e.to_string().contains("every stream id"), "{e}");
     }
 
     #[tokio::test]

@@ -9,18 +9,10 @@ use std::time::Duration;
 use crate::auth::{RandomError, Token};
 use crate::config::Limits;
 use crate::metrics::Metrics;
-use crate::protocol::close;
 use crate::room::{Room, RoomSummary};
+use facecast_protocol::{CLOSE_GOING_AWAY, REASON_ROOM_CLOSED};
 
-/// The longest room or participant name.
-pub const MAX_NAME_LEN: usize = 64;
-
-/// Whether `name` may name a room or participant: 1..=64 ASCII letters, digits, `-`, `_`, `.`.
-pub fn is_valid_name(name: &str) -> bool {
-    !name.is_empty()
-        && name.len() <= MAX_NAME_LEN
-        && name.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_' | b'.'))
-}
+use facecast_protocol::{MAX_NAME_BYTES as MAX_NAME_LEN, is_valid_name};
 
 /// Why a room could not be created.
 #[derive(Debug)]
@@ -123,7 +115,7 @@ impl Rooms {
     /// stop. The room, if there was one.
     pub fn remove(&self, name: &str) -> Option<Arc<Room>> {
         let room = self.lock().remove(name)?;
-        room.close(close::GOING_AWAY, "room closed");
+        room.close(CLOSE_GOING_AWAY, REASON_ROOM_CLOSED);
         Some(room)
     }
 
@@ -141,7 +133,7 @@ impl Rooms {
         };
         gone.iter()
             .map(|room| {
-                room.close(close::GOING_AWAY, "room expired");
+                room.close(CLOSE_GOING_AWAY, "room expired");
                 room.name().to_owned()
             })
             .collect()

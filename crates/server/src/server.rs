@@ -40,11 +40,11 @@ use crate::config::{Config, Limits};
 use crate::faces::Faces;
 use crate::metrics::{self, Metrics};
 use crate::model_assets::ModelAssets;
-use crate::protocol::close;
 use crate::render::RenderHub;
 use crate::rooms::{CreateError, Rooms};
 use crate::shutdown::{Shutdown, ShutdownTrigger};
 use crate::{demo, http};
+use facecast_protocol::{CLOSE_GOING_AWAY, REASON_SHUTDOWN};
 
 /// What every request handler and socket shares.
 #[derive(Debug)]
@@ -171,7 +171,7 @@ impl Server {
             tracing::info!("shutting down: closing every socket");
             fire.fire();
             for room in rooms.all() {
-                room.close_all(close::GOING_AWAY, "server shutting down");
+                room.close_all(CLOSE_GOING_AWAY, REASON_SHUTDOWN);
             }
         };
         // Every connection task holds a `done` receiver; `closed()` waits for the last to go.

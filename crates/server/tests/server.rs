@@ -172,8 +172,62 @@ async fn a_full_room_refuses_with_1013_and_an_oversized_hello_with_1009() {
         )
     );
     match big.next().await {
-        Some(Ok(Message::Close(Some(frame)))) => assert_eq!(u16::from(frame.code), 1009),
+        // The one reason of every too-big close, before or after the hello.
+        Some(Ok(Message::Close(Some(frame)))) => {
+            assert_eq!((u16::from(frame.code), frame.reason.as_str()), (1009, "message above the limit of 1024 bytes"))
+        }
         other => panic!("expected a close frame, found {other:?}"),
+    }
+    stop.send(()).unwrap();
+}
+
+/// `null` is the same as an absent field in a room-creation body, for `private` as for `room`.
+#[tokio::test]
+async fn a_null_private_is_an_absent_one() {
+    let (addr, stop, _task) = start(Limits::default()).await;
+    let post = |body: &str| {
+        format!(
+            "POST /api/rooms HTTP/1.1\r\nhost: x\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+            body.len()
+        )
+    };
+    for body in [r#"{"room":"nul","private":null}"#, r#"{"room":null,"private":null}"#] {
+        let created = http(&addr, &post(body)).await;
+        assert!(created.starts_with("HTTP/1.1 201 Created\r\n"), "{body}: {created}");
+        assert!(!self::body(&created).contains("view_token"), "{body}: a public room");
+    }
+    let typed = http(&addr, &post(r#"{"private":"yes"}"#)).await;
+    assert!(typed.starts_with("HTTP/1.1 400 Bad Request\r\n") && typed.contains(r#""code":"bad_request""#), "{typed}");
+    stop.send(()).unwrap();
+}
+
+/// A hello with a field of the other role is refused with `wrong_role` naming it, close 1008.
+#[tokio::test]
+async fn a_hello_with_the_other_roles_fields_is_refused() {
+    let (addr, stop, _task) = start(Limits::default()).await;
+    let post =
+        "POST /api/rooms HTTP/1.1\r\nhost: x\r\ncontent-length: 15\r\nconnection: close\r\n\r\n{\"room\":\"role\"}";
+    let created = http(&addr, post).await;
+    let token =
+        serde_json::from_str::<serde_json::Value>(body(&created)).unwrap()["token"].as_str().unwrap().to_owned();
+    let participant = format!(r#"{{"type":"hello","name":"ada","token":"{token}","mode":"frame"}}"#);
+    for (endpoint, hello, field) in [
+        ("participant", participant.as_str(), "mode"),
+        ("view", r#"{"type":"hello","mode":"frame","model":"default"}"#, "model"),
+        ("view", r#"{"type":"hello","name":"ada"}"#, "name"),
+    ] {
+        let (mut socket, _) =
+            tokio_tungstenite::connect_async(format!("ws://{addr}/ws/role/{endpoint}")).await.unwrap();
+        socket.send(Message::text(hello)).await.unwrap();
+        let error = tokio::time::timeout(Duration::from_secs(5), socket.next()).await.unwrap().unwrap().unwrap();
+        let error: serde_json::Value = serde_json::from_str(error.to_text().unwrap()).unwrap();
+        assert_eq!(error["code"], "wrong_role", "{hello}");
+        let message = error["message"].as_str().unwrap();
+        assert!(message.starts_with(&format!("room role: hello field '{field}': ")), "{message}");
+        match tokio::time::timeout(Duration::from_secs(5), socket.next()).await.unwrap() {
+            Some(Ok(Message::Close(Some(frame)))) => assert_eq!(u16::from(frame.code), 1008, "{hello}"),
+            other => panic!("expected a close frame, found {other:?}"),
+        }
     }
     stop.send(()).unwrap();
 }

@@ -38,7 +38,7 @@ pub struct ServeArgs {
 
 fn parse_face(text: &str) -> Result<(String, PathBuf), String> {
     let (name, dir) = text.split_once('=').ok_or_else(|| format!("expected NAME=DIR, found '{text}'"))?;
-    if !facecast_server::rooms::is_valid_name(name) {
+    if !facecast_protocol::is_valid_name(name) {
         return Err(format!("model name '{name}': expected 1 to 64 ASCII letters, digits, '-', '_' or '.'"));
     }
     Ok((name.to_owned(), PathBuf::from(dir)))

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Args, ValueEnum};
-use facecast_client::{ImageKind, ViewMode, ViewOptions};
+use facecast_client::{ImageFormat, ImageKind, ViewMode, ViewOptions, ViewSettings};
 use fap_codec::text::{Dialect, FapHeader};
 
 use crate::commands::fap::load::{self, Format};
@@ -76,13 +76,18 @@ pub enum FormatArg {
 }
 
 /// The hello fields for a mode given on the command line.
-pub fn view_mode(mode: ModeArg, size: Option<u32>, fps: Option<u32>, format: Option<FormatArg>) -> ViewMode {
-    ViewMode {
-        mode: Some(mode.to_possible_value().map_or("fap".into(), |v| v.get_name().to_string())),
-        size,
-        fps,
-        format: format.and_then(|f| f.to_possible_value()).map(|v| v.get_name().to_string()),
-    }
+pub fn view_mode(mode: ModeArg, size: Option<u32>, fps: Option<u32>, format: Option<FormatArg>) -> ViewSettings {
+    let mode = match mode {
+        ModeArg::Fap => ViewMode::Fap,
+        ModeArg::Texture => ViewMode::Texture,
+        ModeArg::Frame => ViewMode::Frame,
+    };
+    let format = format.map(|f| match f {
+        FormatArg::Jpeg => ImageFormat::Jpeg,
+        FormatArg::Webp => ImageFormat::Webp,
+        FormatArg::Png => ImageFormat::Png,
+    });
+    ViewSettings { mode, size, fps, format }
 }
 
 /// Watches the room and writes or lists what one stream brings.
@@ -114,7 +119,7 @@ pub fn run(args: ViewArgs) -> Result<ExitCode, String> {
         (Some(dir), None) => {
             std::fs::create_dir_all(&dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
             for image in &viewed.images {
-                let ext = if image.format == "jpeg" { "jpg" } else { image.format };
+                let ext = if image.format == ImageFormat::Jpeg { "jpg" } else { image.format.as_str() };
                 let name = match image.kind {
                     ImageKind::Frame => format!("{:05}-frame.{ext}", image.frame),
                     ImageKind::TextureKey => format!("{:05}-key.{ext}", image.frame),

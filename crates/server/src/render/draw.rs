@@ -10,9 +10,8 @@ use peri_engine::model::ModelError;
 use peri_engine::{Blend, DrawOptions, Face, Player, Rect};
 
 use super::encode::{EncodeError, crop_rgb, encode_rgb};
-use super::message::{ImageHeader, ImageKind, image_frame};
 use super::{RenderMode, RenderSettings};
-use crate::protocol::StreamId;
+use facecast_protocol::{ImageHeader, ImageKind, StreamId, image_frame};
 
 /// Why a stream could not be rendered.
 #[derive(Debug)]
@@ -106,7 +105,7 @@ impl StreamRenderer {
             frame,
             rect: [side(rect.x), side(rect.y), side(rect.width), side(rect.height)],
         };
-        Ok(image_frame(&header, &self.scratch))
+        Ok(Bytes::from(image_frame(&header, &self.scratch)))
     }
 
     /// Renders `frame`: a `frame` renderer one whole frame; a `texture` renderer the whole

@@ -3,60 +3,10 @@
 
 use std::fmt;
 
+use facecast_protocol::ImageFormat;
 use image::ExtendedColorType;
 use image::ImageEncoder;
 use peri_engine::{Rect, Texture};
-
-/// An image format a viewer can ask for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ImageFormat {
-    /// Lossy, at `limits.jpeg_quality`; the default.
-    Jpeg,
-    /// Lossless WebP.
-    Webp,
-    /// PNG.
-    Png,
-}
-
-impl ImageFormat {
-    /// The format a hello names (`None`: JPEG).
-    pub fn parse(name: Option<&str>) -> Option<ImageFormat> {
-        match name.unwrap_or("jpeg") {
-            "jpeg" => Some(ImageFormat::Jpeg),
-            "webp" => Some(ImageFormat::Webp),
-            "png" => Some(ImageFormat::Png),
-            _ => None,
-        }
-    }
-
-    /// Its code in image data frames (`docs/protocol.md`).
-    pub fn code(self) -> u8 {
-        match self {
-            ImageFormat::Jpeg => 1,
-            ImageFormat::Webp => 2,
-            ImageFormat::Png => 3,
-        }
-    }
-
-    /// The format of a code.
-    pub fn from_code(code: u8) -> Option<ImageFormat> {
-        match code {
-            1 => Some(ImageFormat::Jpeg),
-            2 => Some(ImageFormat::Webp),
-            3 => Some(ImageFormat::Png),
-            _ => None,
-        }
-    }
-
-    /// Its name in hellos and messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            ImageFormat::Jpeg => "jpeg",
-            ImageFormat::Webp => "webp",
-            ImageFormat::Png => "png",
-        }
-    }
-}
 
 /// An image that could not be encoded.
 #[derive(Debug)]
@@ -71,7 +21,7 @@ pub struct EncodeError {
 
 impl fmt::Display for EncodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "encoding a {}x{} {}: {}", self.size.0, self.size.1, self.format.name(), self.cause)
+        write!(f, "encoding a {}x{} {}: {}", self.size.0, self.size.1, self.format.as_str(), self.cause)
     }
 }
 
@@ -135,10 +85,6 @@ mod tests {
             encode_rgb(&rgb, 40, 30, format, 85, &mut out).unwrap();
             let decoded = image::load_from_memory(&out).unwrap();
             assert_eq!((decoded.width(), decoded.height()), (40, 30), "{format:?}");
-            assert_eq!(ImageFormat::from_code(format.code()), Some(format));
-            assert_eq!(ImageFormat::parse(Some(format.name())), Some(format));
         }
-        assert_eq!(ImageFormat::parse(None), Some(ImageFormat::Jpeg));
-        assert_eq!(ImageFormat::parse(Some("gif")), None);
     }
 }

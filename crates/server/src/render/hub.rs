@@ -19,9 +19,9 @@ use super::{RenderMode, RenderSettings};
 use crate::config::Limits;
 use crate::faces::Faces;
 use crate::metrics::{self, Metrics};
-use crate::protocol::{ServerMessage, StreamId};
 use crate::receiver::{Pushed, ReceiverQueue};
 use crate::room::{LatestFrame, Room, StreamFeed};
+use facecast_protocol::{ErrorCode, ServerMessage, StreamId};
 
 /// Images are counted in a receiver's queue under their stream's id with this bit set, so that
 /// skipping a stream's packets to a key packet and skipping its images to a key image stay apart.
@@ -226,7 +226,9 @@ impl RenderHub {
                             SubscribeError::Busy { .. } => busy.insert(id),
                         };
                         if first {
-                            queue.push_control(ServerMessage::error("render_unavailable", e.to_string()).to_json());
+                            queue.push_control(
+                                ServerMessage::error(ErrorCode::RenderUnavailable, e.to_string()).to_json().into(),
+                            );
                         }
                     }
                 }
@@ -375,13 +377,16 @@ impl RenderHub {
                 }
                 Ok((_, Err(e))) => {
                     tracing::warn!(room = room.name(), "render failed: {e}");
-                    self.tell(job, &ServerMessage::error("render_failed", format!("room {}, {e}", room.name())));
+                    self.tell(
+                        job,
+                        &ServerMessage::error(ErrorCode::RenderFailed, format!("room {}, {e}", room.name())),
+                    );
                     return;
                 }
                 Err(e) => {
                     tracing::warn!(room = room.name(), stream, "render task failed: {e}");
                     let message = format!("room {}, stream {stream}: the renderer stopped", room.name());
-                    self.tell(job, &ServerMessage::error("render_failed", message));
+                    self.tell(job, &ServerMessage::error(ErrorCode::RenderFailed, message));
                     return;
                 }
             };
@@ -415,7 +420,7 @@ impl RenderHub {
     }
 
     fn tell(&self, job: &Job, message: &ServerMessage) {
-        let bytes = message.to_json();
+        let bytes = bytes::Bytes::from(message.to_json());
         for (_, queue) in &lock(&job.subscribers).queues {
             queue.push_control(bytes.clone());
         }
@@ -431,8 +436,7 @@ mod tests {
     use super::*;
     use crate::auth::Token;
     use crate::receiver::Outgoing;
-    use crate::render::{ImageFormat, split_image_frame};
-    use crate::room::ViewMode;
+    use facecast_protocol::{DataFrame, ImageFormat, ViewMode, parse_data_frame};
 
     fn face() -> Arc<Face> {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/faces/synthetic");
@@ -484,7 +488,10 @@ mod tests {
         let frames: Vec<u32> = out
             .iter()
             .filter_map(|o| match o {
-                Outgoing::Data(b) => Some(split_image_frame(b).unwrap().unwrap().0.frame),
+                Outgoing::Data(b) => match parse_data_frame(b) {
+                    Ok(DataFrame::Image { header, .. }) => Some(header.frame),
+                    other => panic!("expected an image, found {other:?}"),
+                },
                 Outgoing::Control(_) => None,
             })
             .collect();

@@ -11,37 +11,20 @@
 //! - `hub`: the registry of renderers, their tasks, and the viewer side that follows a room's streams.
 //! - `draw`: the blocking half, a [`peri_engine::Player`] turning frames into image data frames.
 //! - `encode`: RGB to JPEG (`jpeg-encoder`), lossless WebP or PNG (`image`).
-//! - `message`: the image data frame's layout.
+//!
+//! The image data frame's layout, the modes, formats and frame sizes are `facecast_protocol`'s.
 
 mod draw;
 pub mod encode;
 mod hub;
-pub mod message;
 
 use std::fmt;
 
 pub use draw::{RenderError, Rendered, StreamRenderer};
-pub use encode::ImageFormat;
 pub use hub::{Following, RenderHub, RenderedViewer};
-pub use message::{IMAGE_TAG, ImageHeader, ImageKind, image_frame, split_image_frame};
 
 use crate::config::Limits;
-use crate::protocol::Hello;
-use crate::room::ViewMode;
-
-/// The smallest `size` a `frame` viewer may ask for.
-pub const MIN_SIZE: u32 = 16;
-
-/// The sizes a `frame` renderer draws: a `size` asked for snaps up to the next of these (within
-/// `max_render_size`, which is the largest), so that viewers asking for nearby sizes share one
-/// renderer and a stream has at most this many `frame` sizes drawn for a format and rate.
-pub const FRAME_SIZES: [u32; 13] = [16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024];
-
-/// The size drawn for a viewer asking for `asked` (`MIN_SIZE..=max`): the smallest of
-/// [`FRAME_SIZES`] at least `asked`, or `max` when none of them within `max` is.
-pub fn frame_size(asked: u32, max: u32) -> u32 {
-    FRAME_SIZES.into_iter().find(|&s| s >= asked && s <= max).unwrap_or(max)
-}
+use facecast_protocol::{Hello, ImageFormat, MIN_FRAME_SIZE, ViewMode, frame_size};
 
 /// What a renderer makes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -122,9 +105,9 @@ impl ViewRequest {
         let render_mode = match mode {
             ViewMode::Frame => {
                 let size = hello.size.unwrap_or(limits.default_render_size);
-                if !(MIN_SIZE..=limits.max_render_size).contains(&size) {
+                if !(MIN_FRAME_SIZE..=limits.max_render_size).contains(&size) {
                     let max = limits.max_render_size;
-                    return Err(error("size", format!("{size}: expected {MIN_SIZE} to {max} pixels")));
+                    return Err(error("size", format!("{size}: expected {MIN_FRAME_SIZE} to {max} pixels")));
                 }
                 if let Some(fps) = hello.fps
                     && !(1..=limits.max_render_fps).contains(&fps)
@@ -177,7 +160,6 @@ mod tests {
             other => panic!("{other:?}"),
         };
         assert_eq!([16, 17, 100, 256, 257, 1000, 1024].map(sized), [16, 24, 128, 256, 384, 1024, 1024]);
-        assert_eq!((frame_size(300, 300), frame_size(200, 300), frame_size(20, 20)), (300, 256, 20));
         let e = request(r#"{"mode":"frame","size":5000}"#).unwrap_err();
         assert_eq!(e.to_string(), "hello field 'size': 5000: expected 16 to 1024 pixels");
     }

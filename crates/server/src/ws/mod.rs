@@ -16,9 +16,12 @@ use futures_util::{SinkExt, StreamExt};
 use tokio::time::{Instant, timeout, timeout_at};
 
 use crate::metrics::{self, Metrics};
-use crate::protocol::{ClientMessage, Hello, ServerMessage, close, parse_client_message};
 use crate::receiver::{Outgoing, ReceiverQueue};
 use crate::server::AppState;
+use facecast_protocol::{
+    CLOSE_GOING_AWAY, CLOSE_NORMAL, CLOSE_POLICY, CLOSE_TOO_BIG, ClientMessage, ErrorCode, Hello, REASON_IDLE,
+    REASON_SHUTDOWN, Role, ServerMessage, close_reason, parse_client_message, too_big_reason,
+};
 
 /// A message from the peer, after the size check.
 #[derive(Debug)]
@@ -31,25 +34,24 @@ pub(crate) enum Incoming {
 
 /// A close frame's reason is at most 123 bytes.
 fn close_message(code: u16, reason: &str) -> Message {
-    let mut end = reason.len().min(123);
-    while !reason.is_char_boundary(end) {
-        end -= 1;
-    }
-    Message::Close(Some(CloseFrame { code, reason: Utf8Bytes::from(&reason[..end]) }))
+    Message::Close(Some(CloseFrame { code, reason: Utf8Bytes::from(close_reason(reason)) }))
 }
 
-/// Refuses a socket that has not joined: an error message, a close frame, and a short wait for
-/// the peer's close.
-pub(crate) async fn refuse(mut socket: WebSocket, app: &AppState, code: u16, error: &str, message: String) {
-    tracing::debug!(code, error, "{message}");
+/// Refuses a socket that has not joined: an error message, a close frame with the code's close
+/// code, and a short wait for the peer's close. The reason is the message (cut to 123 bytes),
+/// but for `too_big`, whose reason is the same on every path ([`too_big_reason`]).
+pub(crate) async fn refuse(mut socket: WebSocket, app: &AppState, error: ErrorCode, message: String) {
+    let code = error.close_code().unwrap_or(CLOSE_POLICY);
+    tracing::debug!(code, %error, "{message}");
     metrics::inc(&app.metrics.sockets_closed_by_policy);
-    let text = ServerMessage::error(error, message.clone()).to_json();
-    let reason = message;
+    let reason = match error {
+        ErrorCode::TooBig => too_big_reason(app.limits.max_message_bytes),
+        _ => message.clone(),
+    };
+    let text = ServerMessage::error(error, message).to_json();
     let linger = app.limits.close_linger();
     let _ = timeout(linger, async {
-        if let Ok(text) = Utf8Bytes::try_from(text) {
-            socket.send(Message::Text(text)).await?;
-        }
+        socket.send(Message::Text(Utf8Bytes::from(text))).await?;
         socket.send(close_message(code, &reason)).await?;
         while let Some(Ok(_)) = socket.next().await {}
         Ok::<(), axum::Error>(())
@@ -57,20 +59,29 @@ pub(crate) async fn refuse(mut socket: WebSocket, app: &AppState, code: u16, err
     .await;
 }
 
-/// Reads the first message, which must be a `hello` within `hello_timeout`.
-pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result<Hello, (u16, &'static str, String)> {
+/// Why no hello was read.
+#[derive(Debug)]
+pub(crate) enum NoHello {
+    /// The socket closed (or broke) first: nothing is sent.
+    Gone,
+    /// The first message is refused with this code and message.
+    Refused(ErrorCode, String),
+}
+
+/// Reads the first message, which must be a `hello` within `hello_timeout`, without fields of
+/// the other `role`.
+pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState, role: Role) -> Result<Hello, NoHello> {
     let deadline = Instant::now() + app.limits.hello_timeout();
+    let refused = |code, message: &str| Err(NoHello::Refused(code, message.to_owned()));
+    let limit = app.limits.max_message_bytes;
     loop {
         let message = match timeout_at(deadline, socket.next()).await {
-            Err(_) => return Err((close::POLICY, "no_hello", "expected a hello message first, found silence".into())),
+            Err(_) => return refused(ErrorCode::NoHello, "expected a hello message first, found silence"),
             // tungstenite's own cap (twice ours) refuses the message before it is read whole.
             Ok(Some(Err(e))) if is_too_big(&e) => {
-                let limit = app.limits.max_message_bytes;
-                return Err((close::TOO_BIG, "too_big", format!("message above the limit of {limit} bytes")));
+                return refused(ErrorCode::TooBig, &format!("message above the limit of {limit} bytes"));
             }
-            Ok(None) | Ok(Some(Err(_))) => {
-                return Err((close::NORMAL, "gone", "the socket closed before hello".into()));
-            }
+            Ok(None) | Ok(Some(Err(_))) => return Err(NoHello::Gone),
             Ok(Some(Ok(m))) => m,
         };
         let len = match &message {
@@ -78,22 +89,30 @@ pub(crate) async fn read_hello(socket: &mut WebSocket, app: &AppState) -> Result
             Message::Binary(b) => b.len(),
             _ => 0,
         };
-        if len > app.limits.max_message_bytes {
-            let limit = app.limits.max_message_bytes;
-            return Err((close::TOO_BIG, "too_big", format!("message of {len} bytes is above the limit of {limit}")));
+        if len > limit {
+            return refused(ErrorCode::TooBig, &format!("message of {len} bytes is above the limit of {limit}"));
         }
         match message {
             Message::Text(text) => {
                 return match parse_client_message(&text) {
-                    Ok(ClientMessage::Hello(hello)) => Ok(hello),
-                    Ok(_) => Err((close::POLICY, "no_hello", "expected a hello message first".into())),
-                    Err(e) => Err((close::POLICY, "bad_message", e.to_string())),
+                    Ok(ClientMessage::Hello(hello)) => match hello.other_role_field(role) {
+                        None => Ok(hello),
+                        Some(field) => {
+                            let takes = match role {
+                                Role::Participant => "a participant's hello takes name, token and model",
+                                Role::Viewer => "a viewer's hello takes token, mode, size, fps and format",
+                            };
+                            refused(ErrorCode::WrongRole, &format!("hello field '{field}': {takes}"))
+                        }
+                    },
+                    Ok(_) => refused(ErrorCode::NoHello, "expected a hello message first"),
+                    Err(e) => refused(ErrorCode::BadMessage, &e.to_string()),
                 };
             }
             Message::Ping(_) | Message::Pong(_) => continue,
-            Message::Close(_) => return Err((close::NORMAL, "gone", "the socket closed before hello".into())),
+            Message::Close(_) => return Err(NoHello::Gone),
             Message::Binary(_) => {
-                return Err((close::POLICY, "no_hello", "expected a hello text message first, found binary".into()));
+                return refused(ErrorCode::NoHello, "expected a hello text message first, found binary");
             }
         }
     }
@@ -121,16 +140,16 @@ pub(crate) async fn run_session(
         };
         tokio::select! {
             _ = shutdown.recv(), if closing_since.is_none() => {
-                queue.close(close::GOING_AWAY, "server shutting down");
+                queue.close(CLOSE_GOING_AWAY, REASON_SHUTDOWN);
             }
             _ = &mut sender, if !sender_done => {
                 sender_done = true;
                 // The close frame is out (or the socket broke): wait briefly for the peer's.
-                queue.close(close::NORMAL, "");
+                queue.close(CLOSE_NORMAL, "");
             }
             read = timeout_at(deadline, stream.next()) => match read {
                 Err(_) if closing_since.is_some() => break,
-                Err(_) => queue.close(close::GOING_AWAY, "idle timeout"),
+                Err(_) => queue.close(CLOSE_GOING_AWAY, REASON_IDLE),
                 Ok(None) => break,
                 Ok(Some(Err(e))) => {
                     if closing_since.is_some() {
@@ -139,8 +158,8 @@ pub(crate) async fn run_session(
                     // tungstenite's own cap (twice ours) is the only size error it reports.
                     tracing::debug!("read failed: {e}");
                     if is_too_big(&e) {
-                        metrics::inc(&app.metrics.sockets_closed_by_policy);
-                        queue.close(close::TOO_BIG, "message too big");
+                        let why = format!("message above the limit of {} bytes", limits.max_message_bytes);
+                        too_big(app, &queue, why);
                     } else {
                         break;
                     }
@@ -150,7 +169,7 @@ pub(crate) async fn run_session(
                     let incoming = match message {
                         Message::Close(_) => {
                             // tungstenite answers the close itself; reading on sees the end.
-                            queue.close(close::NORMAL, "");
+                            queue.close(CLOSE_NORMAL, "");
                             None
                         }
                         Message::Ping(_) | Message::Pong(_) => None,
@@ -161,10 +180,8 @@ pub(crate) async fn run_session(
                         && closing_since.is_none()
                     {
                         if len > limits.max_message_bytes {
-                            metrics::inc(&app.metrics.sockets_closed_by_policy);
                             let why = format!("message of {len} bytes is above the limit of {}", limits.max_message_bytes);
-                            queue.push_control(ServerMessage::error("too_big", why.clone()).to_json());
-                            queue.close(close::TOO_BIG, why);
+                            too_big(app, &queue, why);
                         } else {
                             on_message(incoming);
                         }
@@ -176,10 +193,18 @@ pub(crate) async fn run_session(
             closing_since = Some(Instant::now());
         }
     }
-    queue.close(close::NORMAL, "");
+    queue.close(CLOSE_NORMAL, "");
     if !sender_done && timeout(limits.close_linger(), &mut sender).await.is_err() {
         sender.abort();
     }
+}
+
+/// Closes a joined socket for a message above the limit: a `too_big` error saying `why`, then
+/// 1009 with the one reason every path gives ([`too_big_reason`]).
+fn too_big(app: &AppState, queue: &ReceiverQueue, why: String) {
+    metrics::inc(&app.metrics.sockets_closed_by_policy);
+    queue.push_control(ServerMessage::error(ErrorCode::TooBig, why).to_json().into());
+    queue.close(CLOSE_TOO_BIG, too_big_reason(app.limits.max_message_bytes));
 }
 
 /// Whether a read failed on tungstenite's size cap.
@@ -225,7 +250,7 @@ async fn send_loop(
                             }
                         };
                         if sink.feed(message).await.is_err() {
-                            queue.close(close::NORMAL, "");
+                            queue.close(CLOSE_NORMAL, "");
                             return;
                         }
                     }
@@ -233,7 +258,7 @@ async fn send_loop(
                     metrics.bytes_sent.fetch_add(bytes_out, Ordering::Relaxed);
                     metrics::inc(&metrics.socket_writes);
                     if sink.flush().await.is_err() {
-                        queue.close(close::NORMAL, "");
+                        queue.close(CLOSE_NORMAL, "");
                         return;
                     }
                 }
@@ -244,7 +269,7 @@ async fn send_loop(
             },
             _ = ping.tick() => {
                 if sink.send(Message::Ping(bytes::Bytes::new())).await.is_err() {
-                    queue.close(close::NORMAL, "");
+                    queue.close(CLOSE_NORMAL, "");
                     return;
                 }
             }

@@ -8,49 +8,46 @@ use std::time::Instant;
 use axum::extract::ws::WebSocket;
 use fap_codec::{FapFrame, FrameRate};
 
-use super::{Incoming, read_hello, refuse, run_session};
+use super::{Incoming, NoHello, read_hello, refuse, run_session};
 use crate::ingest::Ingest;
 use crate::metrics;
-use crate::protocol::{ClientMessage, ServerMessage, close, parse_client_message};
 use crate::receiver::ReceiverQueue;
 use crate::record;
-use crate::room::{JoinError, Publisher, Room};
-use crate::rooms::is_valid_name;
+use crate::room::{Publisher, Room};
 use crate::server::AppState;
+use facecast_protocol::is_valid_name;
+use facecast_protocol::{
+    CLOSE_POLICY, ClientMessage, ErrorCode, REASON_TOO_MANY_BAD_FRAMES, Role, ServerMessage, parse_client_message,
+};
 
 /// Runs one participant socket to its end.
 pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, peer: SocketAddr) {
     let rn = room.name().to_owned();
-    let hello = match read_hello(&mut socket, &app).await {
+    let hello = match read_hello(&mut socket, &app, Role::Participant).await {
         Ok(h) => h,
-        Err((code, error, message)) => return refuse(socket, &app, code, error, format!("room {rn}: {message}")).await,
+        Err(NoHello::Gone) => return,
+        Err(NoHello::Refused(code, message)) => {
+            return refuse(socket, &app, code, format!("room {rn}: {message}")).await;
+        }
     };
     if !room.check_join_token(hello.token.as_deref()) {
         let message = format!("room {rn}: the join token is missing or wrong");
-        return refuse(socket, &app, close::POLICY, "bad_token", message).await;
+        return refuse(socket, &app, ErrorCode::BadToken, message).await;
     }
     let name = hello.name.unwrap_or_default();
     if !is_valid_name(&name) {
         let message = format!("room {rn}: name '{name}': expected 1 to 64 ASCII letters, digits, '-', '_' or '.'");
-        return refuse(socket, &app, close::POLICY, "bad_name", message).await;
+        return refuse(socket, &app, ErrorCode::BadName, message).await;
     }
     let models = &app.config.models;
     let model = hello.model.unwrap_or_else(|| models[0].clone());
     if !models.contains(&model) {
         let message = format!("room {rn}: model '{model}': expected one of {}", models.join(", "));
-        return refuse(socket, &app, close::POLICY, "bad_model", message).await;
+        return refuse(socket, &app, ErrorCode::BadModel, message).await;
     }
     let participant = match room.join_participant(&name, &model) {
         Ok(p) => p,
-        Err(e @ JoinError::NameTaken { .. }) => {
-            return refuse(socket, &app, close::POLICY, "name_taken", e.to_string()).await;
-        }
-        Err(e @ JoinError::Full { .. }) => {
-            return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await;
-        }
-        Err(e @ JoinError::Closed { .. }) => {
-            return refuse(socket, &app, close::GOING_AWAY, "no_room", e.to_string()).await;
-        }
+        Err(e) => return refuse(socket, &app, e.code(), e.to_string()).await,
     };
     tracing::debug!(room = rn, name, %peer, "participant joined");
     if let Some(dir) = &app.config.record_dir {
@@ -103,9 +100,9 @@ impl Input<'_> {
                 }
                 Ok(ClientMessage::Hello(_)) => {
                     let why = format!("{}: hello was already received", self.at());
-                    self.refuse(&why, "bad_message", false);
+                    self.refuse(&why, ErrorCode::BadMessage, false);
                 }
-                Err(e) => self.refuse(&format!("{}: {e}", self.at()), "bad_message", false),
+                Err(e) => self.refuse(&format!("{}: {e}", self.at()), ErrorCode::BadMessage, false),
             },
         }
     }
@@ -127,22 +124,22 @@ impl Input<'_> {
                     frame.number,
                     self.app.limits.max_fps
                 );
-                self.queue.push_control(ServerMessage::error("rate_limited", why).to_json());
+                self.queue.push_control(ServerMessage::error(ErrorCode::RateLimited, why).to_json().into());
             }
             return;
         }
         if let Err(e) = self.publisher.publish(frame, fps) {
-            self.refuse(&e.to_string(), "bad_frame", false);
+            self.refuse(&e.to_string(), ErrorCode::BadFrame, false);
         }
     }
 
-    fn refuse(&mut self, message: &str, code: &str, need_key: bool) {
+    fn refuse(&mut self, message: &str, code: ErrorCode, need_key: bool) {
         metrics::inc(&self.app.metrics.bad_frames);
-        let error = ServerMessage::Error { code: code.to_owned(), message: message.to_owned(), need_key };
-        self.queue.push_control(error.to_json());
+        let error = ServerMessage::Error { code, message: message.to_owned(), need_key };
+        self.queue.push_control(error.to_json().into());
         if self.ingest.count_bad(Instant::now()) {
             metrics::inc(&self.app.metrics.sockets_closed_by_policy);
-            self.queue.close(close::POLICY, "too many bad frames");
+            self.queue.close(CLOSE_POLICY, REASON_TOO_MANY_BAD_FRAMES);
         }
     }
 }

@@ -9,34 +9,35 @@ use std::time::Instant;
 
 use axum::extract::ws::WebSocket;
 
-use super::{Incoming, read_hello, refuse, run_session};
+use super::{Incoming, NoHello, read_hello, refuse, run_session};
 use crate::ingest::BadMessageWindow;
 use crate::metrics;
-use crate::protocol::{ServerMessage, close};
 use crate::render::ViewRequest;
-use crate::room::{JoinError, Room};
+use crate::room::Room;
 use crate::server::AppState;
+use facecast_protocol::{CLOSE_POLICY, ErrorCode, REASON_TOO_MANY_BAD_MESSAGES, Role, ServerMessage};
 
 /// Runs one viewer socket to its end.
 pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, peer: SocketAddr) {
-    let hello = match read_hello(&mut socket, &app).await {
+    let hello = match read_hello(&mut socket, &app, Role::Viewer).await {
         Ok(h) => h,
-        Err((code, error, message)) => {
-            return refuse(socket, &app, code, error, format!("room {}: {message}", room.name())).await;
+        Err(NoHello::Gone) => return,
+        Err(NoHello::Refused(code, message)) => {
+            return refuse(socket, &app, code, format!("room {}: {message}", room.name())).await;
         }
     };
     if !room.check_view_token(hello.token.as_deref()) {
         let message = format!("room {}: this room is private; the view token is missing or wrong", room.name());
-        return refuse(socket, &app, close::POLICY, "bad_token", message).await;
+        return refuse(socket, &app, ErrorCode::BadToken, message).await;
     }
     let request = match ViewRequest::from_hello(&hello, &app.limits) {
         Ok(r) => r,
-        Err(e) => return refuse(socket, &app, close::POLICY, "bad_mode", format!("room {}: {e}", room.name())).await,
+        Err(e) => return refuse(socket, &app, ErrorCode::BadMode, format!("room {}: {e}", room.name())).await,
     };
     if request.render.is_some() && !app.renders.can_render() {
         let message =
             format!("room {}: hello field 'mode': this server has no face to render with; use fap", room.name());
-        return refuse(socket, &app, close::POLICY, "bad_mode", message).await;
+        return refuse(socket, &app, ErrorCode::BadMode, message).await;
     }
     // Each renderer is a `Player` with its buffers: one address holds a bounded number of them
     // (sizes snap to `FRAME_SIZES`, and it may have `max_rendered_viewers_per_ip` such viewers).
@@ -50,17 +51,14 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
                      (max_rendered_viewers_per_ip); close one, or use fap",
                     room.name()
                 );
-                return refuse(socket, &app, close::TRY_AGAIN_LATER, "render_limit", message).await;
+                return refuse(socket, &app, ErrorCode::RenderLimit, message).await;
             }
         },
         None => None,
     };
     let receiver = match room.join_viewer(request.mode) {
         Ok(r) => r,
-        Err(e @ JoinError::Closed { .. }) => {
-            return refuse(socket, &app, close::GOING_AWAY, "no_room", e.to_string()).await;
-        }
-        Err(e) => return refuse(socket, &app, close::TRY_AGAIN_LATER, "room_full", e.to_string()).await,
+        Err(e) => return refuse(socket, &app, e.code(), e.to_string()).await,
     };
     tracing::debug!(room = room.name(), %peer, "viewer joined");
     metrics::inc(&app.metrics.viewers);
@@ -70,10 +68,10 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
     let refused = format!("room {}: viewers only watch; join as a participant to publish", room.name());
     run_session(socket, &app, queue.clone(), |_: Incoming| {
         metrics::inc(&app.metrics.bad_frames);
-        queue.push_control(ServerMessage::error("not_allowed", refused.clone()).to_json());
+        queue.push_control(ServerMessage::error(ErrorCode::NotAllowed, refused.clone()).to_json().into());
         if bad.record(Instant::now()) {
             metrics::inc(&app.metrics.sockets_closed_by_policy);
-            queue.close(close::POLICY, "too many bad messages");
+            queue.close(CLOSE_POLICY, REASON_TOO_MANY_BAD_MESSAGES);
         }
     })
     .await;
