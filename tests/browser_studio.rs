@@ -14,7 +14,7 @@ use std::time::Duration;
 use common::browser::{Driver, artifacts, chromium_or_skip, james_server};
 use common::within;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
+use facecast_server::Clip;
 use fap_codec::text::{ParseOptions, parse};
 use fap_codec::{FapFrame, FrameRate};
 

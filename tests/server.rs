@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use facecast_client::http::create_room;
 use facecast_client::{ClientError, Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
-use facecast_server::room::Room;
+use facecast_server::Clip;
+use facecast_server::Room;
 use facecast_server::{Config, Limits, Server};
 use fap_codec::{FapFrame, FrameRate};
 use futures_util::StreamExt;
@@ -411,7 +411,7 @@ async fn a_viewer_that_stops_reading_delays_nobody_and_stays_bounded() {
     let frame = |n: u32| {
         let mut f = FapFrame { number: n, time_us: u64::from(n) * 40_000, ..FapFrame::default() };
         for fap in 3..=68u8 {
-            let limit = facecast_server::ingest::fap_limit(fap).unwrap().min(1000);
+            let limit = facecast_server::fap_limit(fap).unwrap().min(1000);
             let x = (n.wrapping_mul(2_654_435_761) ^ u32::from(fap).wrapping_mul(40_503)) % (2 * limit as u32);
             f.set(fap, x as i32 - limit);
         }

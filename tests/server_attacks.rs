@@ -14,8 +14,8 @@ use std::time::Duration;
 
 use facecast_client::http::request_with_token;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
-use facecast_server::record::read_recording;
+use facecast_server::Clip;
+use facecast_server::read_recording;
 use facecast_server::{Config, Faces, Limits, Server};
 use fap_codec::wire::{WireEncoder, WireOptions, encode_file};
 use fap_codec::{FapFrame, FrameRate};
@@ -310,7 +310,7 @@ async fn replays_play_only_their_own_rooms_recordings() {
 /// `serve --help` states the flush interval the writer uses (and protocol.md).
 #[test]
 fn serve_help_states_the_flush_interval() {
-    let ms = facecast_server::record::FLUSH_INTERVAL.as_millis();
+    let ms = facecast_server::RECORD_FLUSH_INTERVAL.as_millis();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_facecast")).args(["serve", "--help"]).output().unwrap();
     assert!(out.status.success());
     let help = String::from_utf8(out.stdout).unwrap().split_whitespace().collect::<Vec<_>>().join(" ");

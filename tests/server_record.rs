@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use facecast_client::http::{create_room, request_with_token, start_replay};
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
-use facecast_server::record::read_recording;
+use facecast_server::Clip;
+use facecast_server::read_recording;
 use facecast_server::{Config, Limits, Server};
 use fap_codec::wire::{WireOptions, decode_file, encode_file};
 use fap_codec::{FapFrame, FrameRate};

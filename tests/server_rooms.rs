@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use facecast_client::http::{create_room, request, request_with_token, start_replay};
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
+use facecast_server::Clip;
 use facecast_server::{Config, Limits, Server};
 use fap_codec::wire::{WireOptions, encode_file};
 use fap_codec::{FapFrame, FrameRate};
@@ -168,7 +168,7 @@ async fn a_room_nobody_is_in_expires_and_one_in_use_stays() {
     let server = server(Limits { empty_room_ttl_ms: ttl.as_millis() as u64, ..Limits::default() }, None).await;
     create_room(&server.url, Some("unused"), false).await.unwrap();
     create_room(&server.url, Some("used"), false).await.unwrap();
-    let kept = server.rooms.insert("kept", facecast_server::auth::Token::from_secret("t"), None).unwrap();
+    let kept = server.rooms.insert("kept", facecast_server::Token::from_secret("t"), None).unwrap();
     let viewer = ViewerClient::connect(&server.url, "used", None).await.unwrap();
     within("the unused room's expiry", async {
         while room_names(&server.url).await.contains(&"unused".to_owned()) {

@@ -8,7 +8,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use facecast_server::demo::{CLIP_FRAMES, Clip, DEMO_PARTICIPANTS};
+use facecast_server::{CLIP_FRAMES, Clip, DEMO_PARTICIPANTS};
 use fap_codec::text::{FapHeader, ParseOptions, WriteOptions, parse};
 use fap_codec::wire::{MAGIC, WireEncoder, WireOptions, is_key_packet, put_varint};
 use fap_codec::{Expression, FapFrame, FrameRate, Viseme};
@@ -282,7 +282,7 @@ fn arkit_vector() -> String {
             serde_json::json!({"pose": pose_json, "mask": mask, "values": values}).to_string()
         })
         .collect();
-    format!("{{\"table\":{},\n\"cases\":[\n{}\n]}}\n", facecast_server::arkit_table::json(), cases.join(",\n"))
+    format!("{{\"table\":{},\n\"cases\":[\n{}\n]}}\n", facecast_server::arkit_table_json(), cases.join(",\n"))
 }
 
 /// The `.fap` text fap-codec writes for the frames a stream file decodes to (what the studio's

@@ -17,8 +17,8 @@ pub const PATIENCE: Duration = Duration::from_secs(20);
 pub struct TestServer {
     /// `http://127.0.0.1:PORT`.
     pub url: String,
-    pub rooms: Arc<facecast_server::rooms::Rooms>,
-    pub metrics: Arc<facecast_server::metrics::Metrics>,
+    pub rooms: Arc<facecast_server::Rooms>,
+    pub metrics: Arc<facecast_server::Metrics>,
     stop: Option<oneshot::Sender<()>>,
     task: tokio::task::JoinHandle<()>,
 }

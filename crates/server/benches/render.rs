@@ -9,8 +9,7 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use facecast_protocol::ImageFormat;
-use facecast_server::render::encode::{crop_rgb, encode_rgb};
-use facecast_server::render::{RenderMode, RenderSettings, StreamRenderer};
+use facecast_server::{RenderMode, RenderSettings, StreamRenderer, crop_rgb, encode_rgb};
 use fap_codec::FapFrame;
 use image::ImageEncoder;
 use peri_engine::{DrawOptions, Face, Player, Rect};

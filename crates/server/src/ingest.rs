@@ -108,7 +108,7 @@ pub fn rate_error(fps: FrameRate, max_fps: u32) -> String {
 }
 
 /// The range limits are the codec's: what a standard FBA stream can carry.
-pub use fap_codec::{FBA_WIDEST_RANGE_STEPS, fap_limit};
+pub use fap_codec::fap_limit;
 
 fn check_ranges(at: &str, frame: &FapFrame) -> Result<(), InputError> {
     for n in frame.mask.iter().filter(|&n| n >= 3) {

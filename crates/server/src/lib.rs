@@ -13,61 +13,73 @@
 //! ```
 //!
 //! # Layout
-//! - [`config`]: [`Config`] and [`Limits`], everything an operator sets, read from JSON.
-//! - [`server`]: [`Server`]: bind, the accept loop with its total and per-IP connection caps, run
+//! The modules are private; what other crates use (the CLI, the tests, the benches) is the
+//! `pub use` list below: [`Server`] and its [`Config`], the demo clips, the recording reader, the
+//! renderer for benches, and the room registry the tests look into.
+//! - `config`: [`Config`] and [`Limits`], everything an operator sets, read from JSON.
+//! - `server`: [`Server`]: bind, the accept loop with its total and per-IP connection caps, run
 //!   until a signal, and wait for the sockets at shutdown.
-//! - [`shutdown`]: the shutdown signal every task listens to, and the count of tasks still alive.
-//! - [`http`]: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/api/models`, and the WebSocket upgrades.
-//! - [`web`]: the browser viewer (`clients/web/`) embedded: `/`, `/rooms/{room}`, `/web/...`.
-//! - [`ws`]: socket sessions: the shared session loop, and one file each for `participant` and `viewer`.
+//! - `shutdown`: the shutdown signal every task listens to, and the count of tasks still alive.
+//! - `http`: the routes: `/healthz`, `/metrics`, `/api/rooms`, `/api/models`, and the WebSocket upgrades.
+//! - `web`: the browser viewer (`clients/web/`) embedded: `/`, `/rooms/{room}`, `/web/...`.
+//! - `ws`: socket sessions: the shared session loop, and one file each for `participant` and `viewer`.
 //! - the protocol itself (messages, error codes, close codes, data frames) is the
 //!   `facecast-protocol` crate, shared with the clients.
-//! - [`ingest`]: a publisher's input checked: packets decoded, `.fap` text parsed, FAP ranges, the
+//! - `ingest`: a publisher's input checked: packets decoded, `.fap` text parsed, FAP ranges, the
 //!   frame-rate cap, the bad-message count; no I/O.
-//! - [`rooms`]: the registry of rooms and their names; [`room`]: one room's streams and receivers,
+//! - `rooms`: the registry of rooms and their names; `room`: one room's streams and receivers,
 //!   the shared encoded bytes, late joiners' key packets.
-//! - [`receiver`]: one receiver's bounded queue, which skips to the next key packet on overflow.
-//! - [`record`]: `--record-dir`: each publish session written as a `.fcs` file by a writer task
+//! - `receiver`: one receiver's bounded queue, which skips to the next key packet on overflow.
+//! - `record`: `--record-dir`: each publish session written as a `.fcs` file by a writer task
 //!   (whole packets, at least once a second, on the blocking pool), and reading one back.
-//! - [`replay`]: a recording published into a room by a built-in participant at the file's rate,
+//! - `replay`: a recording published into a room by a built-in participant at the file's rate,
 //!   once or looping; file names are confined to the record folder.
-//! - [`auth`]: tokens compared in constant time, the Origin allow-list.
-//! - [`render`]: the `texture` and `frame` viewer modes: one renderer per stream and setting,
+//! - `auth`: tokens compared in constant time, the Origin allow-list.
+//! - `render`: the `texture` and `frame` viewer modes: one renderer per stream and setting,
 //!   shared by its viewers and running only while watched, drawing on the blocking pool
-//!   (`render/hub.rs`), the engine's player (`draw.rs`), image encoding (`encode.rs`) and the
-//!   image data frame (`message.rs`). [`faces`]: the face models it draws with.
-//! - [`model_assets`]: the face models' assets for viewers (`GET /api/models/...`): basis, mesh,
+//!   (`render/hub.rs`), the engine's player (`draw.rs`) and image encoding (`encode.rs`); the
+//!   image data frame is `facecast-protocol`'s. `faces`: the face models it draws with.
+//! - `model_assets`: the face models' assets for viewers (`GET /api/models/...`): basis, mesh,
 //!   texture, and a JSON summary.
-//! - [`metrics`]: the counters and their Prometheus text.
-//! - [`fap_table`] and [`arkit_table`]: `GET /api/faps` (the FAP table for pages that build
+//! - `metrics`: the counters and their Prometheus text.
+//! - `fap_table` and `arkit_table`: `GET /api/faps` (the FAP table for pages that build
 //!   controls) and `GET /api/arkit` (face-capture's ARKit → FAP mapping for pages that map).
-//! - [`demo`]: the `demo` room and its three built-in participants.
+//! - `demo`: the `demo` room and its three built-in participants.
 //!
-//! **Invariant:** only this crate knows sockets; the codec below it knows no tokio.
+//! **Invariant:** only this crate knows sockets; the codec and the protocol below it know no tokio.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-pub mod arkit_table;
-pub mod auth;
-pub mod config;
-pub mod demo;
-pub mod faces;
-pub mod fap_table;
-pub mod http;
-pub mod ingest;
-pub mod metrics;
-pub mod model_assets;
-pub mod receiver;
-pub mod record;
-pub mod render;
-pub mod replay;
-pub mod room;
-pub mod rooms;
-pub mod server;
-pub mod shutdown;
-pub mod web;
-pub mod ws;
+mod arkit_table;
+mod auth;
+mod config;
+mod demo;
+mod faces;
+mod fap_table;
+mod http;
+mod ingest;
+mod metrics;
+mod model_assets;
+mod receiver;
+mod record;
+mod render;
+mod replay;
+mod room;
+mod rooms;
+mod server;
+mod shutdown;
+mod web;
+mod ws;
 
+pub use arkit_table::json as arkit_table_json;
+pub use auth::Token;
 pub use config::{Config, ConfigError, Limits};
+pub use demo::{CLIP_FRAMES, Clip, DEMO_PARTICIPANTS};
 pub use faces::Faces;
+pub use ingest::fap_limit;
+pub use metrics::Metrics;
+pub use record::{FLUSH_INTERVAL as RECORD_FLUSH_INTERVAL, Recording, read_recording};
+pub use render::{RenderMode, RenderSettings, StreamRenderer, crop_rgb, encode_rgb};
+pub use room::{Room, RoomSummary};
+pub use rooms::Rooms;
 pub use server::{Server, StartError};

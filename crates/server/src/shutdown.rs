@@ -14,11 +14,6 @@ pub struct Shutdown {
 }
 
 impl Shutdown {
-    /// Whether shutdown has begun.
-    pub fn is_shutdown(&self) -> bool {
-        *self.signal.borrow()
-    }
-
     /// Waits until shutdown begins (at once if it has).
     pub async fn recv(&mut self) {
         // An error means the trigger is gone, which only happens when the server itself is gone.
@@ -53,11 +48,6 @@ impl ShutdownTrigger {
     pub fn subscribe(&self) -> Shutdown {
         let alive = self.alive_tx.clone().expect("subscribe is only called before wait_for_tasks");
         Shutdown { signal: self.signal.subscribe(), _alive: alive }
-    }
-
-    /// Starts shutdown.
-    pub fn fire(&self) {
-        self.signal.send_replace(true);
     }
 
     /// A handle that can start shutdown from another task.

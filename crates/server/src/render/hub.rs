@@ -183,7 +183,8 @@ impl RenderHub {
     }
 
     /// Renderers running now.
-    pub fn running(&self) -> usize {
+    #[cfg(test)]
+    fn running(&self) -> usize {
         lock(&self.jobs).len()
     }
 

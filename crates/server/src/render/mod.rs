@@ -15,13 +15,14 @@
 //! The image data frame's layout, the modes, formats and frame sizes are `facecast_protocol`'s.
 
 mod draw;
-pub mod encode;
+pub(crate) mod encode;
 mod hub;
 
 use std::fmt;
 
-pub use draw::{RenderError, Rendered, StreamRenderer};
-pub use hub::{Following, RenderHub, RenderedViewer};
+pub use draw::StreamRenderer;
+pub use encode::{crop_rgb, encode_rgb};
+pub use hub::RenderHub;
 
 use crate::config::Limits;
 use facecast_protocol::{Hello, ImageFormat, MIN_FRAME_SIZE, ViewMode, frame_size};
