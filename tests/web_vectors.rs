@@ -3,7 +3,9 @@
 //! writes for those frames (the studio's writer must match it), and a deformation basis with the
 //! positions the engine deforms it to. The vectors are committed; this test fails if the codec or
 //! the engine now writes anything else (`FACECAST_BLESS=1 cargo test --test web_vectors` rewrites
-//! them), so the JavaScript tests always run against what Rust does today.
+//! them), so the JavaScript tests always run against what Rust does today. `protocol.json` is
+//! written from facecast-protocol's types: the close and error codes, the hellos, the server's
+//! messages and data frames read by the crate, for `js/protocol.js` and `js/wire.js`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -285,6 +287,117 @@ fn arkit_vector() -> String {
     format!("{{\"table\":{},\n\"cases\":[\n{}\n]}}\n", facecast_server::arkit_table_json(), cases.join(",\n"))
 }
 
+/// The protocol vector: what facecast-protocol declares and how it reads data frames.
+fn protocol_vector() -> String {
+    use facecast_protocol::{
+        CLOSE_GOING_AWAY, CLOSE_INTERNAL, CLOSE_NORMAL, CLOSE_POLICY, CLOSE_TOO_BIG, CLOSE_TRY_AGAIN_LATER,
+        ClientMessage, DataFrame, ErrorCode, Hello, ImageFormat, ImageHeader, ImageKind, ServerMessage, StreamInfo,
+        ViewMode, data_frame, image_frame, parse_data_frame,
+    };
+    use serde_json::json;
+    let close = json!({
+        "NORMAL": CLOSE_NORMAL, "GOING_AWAY": CLOSE_GOING_AWAY, "POLICY": CLOSE_POLICY,
+        "TOO_BIG": CLOSE_TOO_BIG, "INTERNAL": CLOSE_INTERNAL, "TRY_AGAIN_LATER": CLOSE_TRY_AGAIN_LATER,
+    });
+    let errors: Vec<_> = ErrorCode::ALL
+        .iter()
+        .map(|c| json!({"code": c.as_str(), "http": c.http_status(), "close": c.close_code()}))
+        .collect();
+    let formats: Vec<_> = ImageFormat::ALL
+        .iter()
+        .map(|f| json!({"name": f.as_str(), "code": f.code(), "type": f.media_type()}))
+        .collect();
+    let participant = |name: &str, token: &str, model: Option<&str>| {
+        let json = Hello::participant(name, token, model).to_json();
+        json!({"role": "participant", "args": {"name": name, "token": token, "model": model}, "json": json})
+    };
+    let viewer =
+        |token: Option<&str>, mode: ViewMode, size: Option<u32>, fps: Option<u32>, format: Option<ImageFormat>| {
+            let json = Hello::viewer(token, mode, size, fps, format).to_json();
+            let args = json!({"token": token, "mode": mode.as_str(), "size": size, "fps": fps,
+                          "format": format.map(ImageFormat::as_str)});
+            json!({"role": "viewer", "args": args, "json": json})
+        };
+    let hellos = vec![
+        participant("ada", "3f0c9a", None),
+        participant("ben", "t", Some("default")),
+        viewer(None, ViewMode::Fap, None, None, None),
+        viewer(Some("9d1e"), ViewMode::Texture, None, None, Some(ImageFormat::Webp)),
+        viewer(None, ViewMode::Frame, Some(512), Some(25), Some(ImageFormat::Png)),
+    ];
+    let fap_text: Vec<_> = ["2.1 scripted 25 2\n", "0 12\n\"quoted\" é"]
+        .iter()
+        .map(|t| json!({"text": t, "json": ClientMessage::FapText { text: (*t).to_owned() }.to_json()}))
+        .collect();
+    let ada = StreamInfo { stream: 1, name: "ada".into(), model: "default".into() };
+    let server_messages: Vec<String> = [
+        ServerMessage::Room { room: "stand".into(), you: Some(2), streams: vec![ada.clone()], viewers: 1 },
+        ServerMessage::Joined(ada),
+        ServerMessage::Left { stream: 1, name: "ada".into() },
+        ServerMessage::Error { code: ErrorCode::BadFrame, message: "room stand, stream ada: x".into(), need_key: true },
+        ServerMessage::error(ErrorCode::RenderUnavailable, "room stand: no face"),
+    ]
+    .iter()
+    .map(ServerMessage::to_json)
+    .collect();
+    let key = [0xfc, 0x07, 0x99, 0xd4, 0xfa, 0, 0, 0x1b, 0x63, 0x76, 0xa8, 0x47, 0x7d, 0xba, 0xb5];
+    let mut frames = vec![
+        data_frame(1, &key),
+        data_frame(1, &[0x10, 0x8c, 0x72]),
+        data_frame(300, &[0x10]),
+        data_frame(16_384, &[]),
+        data_frame(u32::MAX, &[0x10, 0x8c, 0x72]),
+        vec![0x81, 0x00, 0x10],
+        vec![0xff, 0xff, 0xff, 0xff, 0x1f, 0x10],
+        vec![0x80, 0x80, 0x80, 0x80, 0x80, 0x01],
+        vec![0x80],
+        vec![],
+    ];
+    for (i, kind) in ImageKind::ALL.into_iter().enumerate() {
+        for format in ImageFormat::ALL {
+            let header = ImageHeader { stream: 1 + 200 * i as u32, kind, format, frame: 300, rect: [10, 20, 64, 32] };
+            frames.push(image_frame(&header, &[0x89, 0x50, i as u8]));
+        }
+    }
+    let image = image_frame(
+        &ImageHeader { stream: 1, kind: ImageKind::Frame, format: ImageFormat::Jpeg, frame: 7, rect: [0, 0, 16, 16] },
+        &[],
+    );
+    frames.push(image[..10].to_vec());
+    let mut bad_kind = image.clone();
+    bad_kind[2] = 9;
+    let mut bad_format = image.clone();
+    bad_format[3] = 4;
+    frames.extend([bad_kind, bad_format, vec![0, 0x80]]);
+    let data_frames: Vec<_> = frames
+        .iter()
+        .map(|bytes| match parse_data_frame(bytes) {
+            Ok(DataFrame::Packet { stream, packet }) => json!({"bytes": bytes, "stream": stream, "packet": packet}),
+            Ok(DataFrame::Image { header, image }) => {
+                let image = json!({"stream": header.stream, "kind": header.kind.as_str(), "format": header.format.code(),
+                                   "frame": header.frame, "rect": header.rect, "image": image});
+                json!({"bytes": bytes, "image": image})
+            }
+            Err(e) => json!({"bytes": bytes, "error": e.to_string()}),
+        })
+        .collect();
+    let line = |v: &serde_json::Value| serde_json::to_string(v).unwrap();
+    let list = |items: &[serde_json::Value]| items.iter().map(line).collect::<Vec<_>>().join(",\n");
+    let modes: Vec<&str> = ViewMode::ALL.iter().map(|m| m.as_str()).collect();
+    format!(
+        "{{\"close\":{},\n\"errors\":[\n{}\n],\n\"view_modes\":{},\n\"image_formats\":{},\n\"hellos\":[\n{}\n],\n\
+         \"fap_text\":[\n{}\n],\n\"server_messages\":{},\n\"data_frames\":[\n{}\n]}}\n",
+        line(&close),
+        list(&errors),
+        line(&json!(modes)),
+        line(&json!(formats)),
+        list(&hellos),
+        list(&fap_text),
+        serde_json::to_string_pretty(&server_messages).unwrap(),
+        list(&data_frames),
+    )
+}
+
 /// The `.fap` text fap-codec writes for the frames a stream file decodes to (what the studio's
 /// `fap-text.js` must write for the same frames).
 fn fap_text(fcs: &[u8]) -> String {
@@ -324,6 +437,7 @@ fn the_committed_vectors_are_what_rust_writes_now() {
     wrong.extend(check("deform-synthetic.json", json.as_bytes(), bless));
     wrong.extend(check("ratio-pngs.json", ratio_png_vector().as_bytes(), bless));
     wrong.extend(check("arkit.json", arkit_vector().as_bytes(), bless));
+    wrong.extend(check("protocol.json", protocol_vector().as_bytes(), bless));
     assert!(
         wrong.is_empty(),
         "clients/web/test/vectors is not what the codec and engine write now: {}\n\

@@ -10,6 +10,7 @@ import { deform } from "./deform.js";
 import { animatedPart, loadModel, periExponents } from "./model.js";
 import { FaceRenderer, Orbit, onContextRestored } from "./render.js";
 import { Face, errorShower, parseControl } from "./face.js";
+import { fapText, isRefusal, participantHello } from "./protocol.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
 import { reconnectDelay } from "./reconnect.js";
 
@@ -212,7 +213,7 @@ function connect() {
   socket.binaryType = "arraybuffer";
   state.socket = socket;
   ui.status.textContent = `joining room ${room} as ${name}…`;
-  socket.onopen = () => socket.send(JSON.stringify({ type: "hello", name, token }));
+  socket.onopen = () => socket.send(JSON.stringify(participantHello({ name, token })));
   socket.onmessage = (e) => (typeof e.data === "string" ? control(e.data) : data(e.data));
   socket.onclose = (e) => {
     if (state.socket !== socket) return;
@@ -221,7 +222,7 @@ function connect() {
     clearFaces();
     ui.overlay.textContent = "not joined";
     // A refusal (wrong token, name taken) does not get better by retrying.
-    if ([1008, 1009].includes(e.code)) {
+    if (isRefusal(e.code)) {
       ui.status.textContent = `refused: ${e.reason || `code ${e.code}`}`;
       return;
     }
@@ -298,7 +299,7 @@ function publish(now) {
     text = headerLine(state.wanted.name, FPS, 0) + text;
     state.sentHeader = true;
   }
-  state.socket.send(JSON.stringify({ type: "fap_text", text }));
+  state.socket.send(JSON.stringify(fapText(text)));
   state.lastNumber = number;
   state.lastSent = now;
   state.changed = false;

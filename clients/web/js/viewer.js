@@ -7,6 +7,7 @@
 import { parseDataFrame } from "./wire.js";
 import { CANVAS_SIZE, Face, errorShower, parseControl } from "./face.js";
 import { reconnectDelay } from "./reconnect.js";
+import { viewerHello } from "./protocol.js";
 import { contextState, loseContextForTests, onContextRestored, webgl2Available } from "./render.js";
 
 const params = new URLSearchParams(location.search);
@@ -119,10 +120,8 @@ function connect() {
   state.socket = socket;
   setStatus(`connecting to ${url}…`);
   socket.onopen = () => {
-    const hello = { type: "hello", mode: state.mode };
-    if (state.mode === "frame") Object.assign(hello, { size: CANVAS_SIZE });
-    if (token) hello.token = token;
-    socket.send(JSON.stringify(hello));
+    const size = state.mode === "frame" ? CANVAS_SIZE : undefined;
+    socket.send(JSON.stringify(viewerHello({ token: token || undefined, mode: state.mode, size })));
   };
   socket.onmessage = (e) => (typeof e.data === "string" ? control(e.data) : data(e.data));
   socket.onclose = (e) => {

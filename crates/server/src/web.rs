@@ -48,6 +48,7 @@ pub static FILES: &[WebFile] = web_files![
     ("js/fap-text.js", JS),
     ("js/model.js", JS),
     ("js/png16.js", JS),
+    ("js/protocol.js", JS),
     ("js/reconnect.js", JS),
     ("js/render.js", JS),
     ("js/rooms.js", JS),
