@@ -452,3 +452,33 @@ impl ViewerClient {
         .await;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refusal_with_a_code_this_client_does_not_know_is_kept() {
+        let mut decoders = HashMap::new();
+        let text = r#"{"type":"error","code":"quota_exceeded","message":"room r: over quota"}"#;
+        let event = control_event(text, &mut decoders);
+        let mut joining = Joining::new("r");
+        assert!(joining.event(event).is_none(), "an error alone does not end the join");
+        match joining.event(Event::Closed { code: Some(1008), reason: "room r: over quota".into() }) {
+            Some(Err(ClientError::Refused { room, code, message })) => {
+                assert_eq!((room.as_str(), message.as_str()), ("r", "room r: over quota"));
+                assert_eq!(code, ErrorCode::Other("quota_exceeded".into()));
+            }
+            other => panic!("expected a refusal, found {other:?}"),
+        }
+        let known = control_event(r#"{"type":"error","code":"room_full","message":"m"}"#, &mut decoders);
+        assert!(matches!(known, Event::Error { code: ErrorCode::RoomFull, .. }), "{known:?}");
+    }
+
+    #[test]
+    fn a_close_alone_is_closed_not_refused() {
+        let mut joining = Joining::new("r");
+        let closed = joining.event(Event::Closed { code: Some(1001), reason: "idle timeout".into() });
+        assert!(matches!(closed, Some(Err(ClientError::Closed { code: Some(1001), .. }))), "{closed:?}");
+    }
+}
