@@ -14,8 +14,8 @@ use std::time::Duration;
 
 use facecast_client::http::request_with_token;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
-use facecast_server::demo::Clip;
-use facecast_server::record::read_recording;
+use facecast_server::Clip;
+use facecast_server::read_recording;
 use facecast_server::{Config, Faces, Limits, Server};
 use fap_codec::wire::{WireEncoder, WireOptions, encode_file};
 use fap_codec::{FapFrame, FrameRate};
@@ -103,7 +103,7 @@ async fn metric(url: &str, name: &str) -> u64 {
 }
 
 /// The first error event (skipping frames and joins); panics on a close.
-async fn next_error(client: &mut ParticipantClient) -> (String, String, bool) {
+async fn next_error(client: &mut ParticipantClient) -> (facecast_client::ErrorCode, String, bool) {
     within("an error", async {
         loop {
             match client.next_event().await.expect("events") {
@@ -310,7 +310,7 @@ async fn replays_play_only_their_own_rooms_recordings() {
 /// `serve --help` states the flush interval the writer uses (and protocol.md).
 #[test]
 fn serve_help_states_the_flush_interval() {
-    let ms = facecast_server::record::FLUSH_INTERVAL.as_millis();
+    let ms = facecast_server::RECORD_FLUSH_INTERVAL.as_millis();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_facecast")).args(["serve", "--help"]).output().unwrap();
     assert!(out.status.success());
     let help = String::from_utf8(out.stdout).unwrap().split_whitespace().collect::<Vec<_>>().join(" ");
@@ -452,11 +452,11 @@ async fn frames_a_delta_cannot_carry_are_relayed_exactly() {
 /// `limits.max_rendered_viewers_per_ip` rendered viewers (the others are refused, close 1013).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rendered_viewers_share_renderers_and_are_capped_per_address() {
-    let frame_mode = |size: u32| facecast_client::ViewMode {
-        mode: Some("frame".into()),
+    let frame_mode = |size: u32| facecast_client::ViewSettings {
+        mode: facecast_client::ViewMode::Frame,
         size: Some(size),
         fps: Some(1),
-        format: Some("png".into()),
+        format: Some(facecast_client::ImageFormat::Png),
     };
     let limits = Limits { max_rendered_viewers_per_ip: 64, ..Limits::default() };
     let shared = rendering_server(limits).await;
