@@ -412,6 +412,23 @@ export class FaceRenderer {
     gl.bindVertexArray(null);
     this.target.drawImage(drawn, 0, 0);
     this.context.last = this;
+    if (this.fenceSync) gl.deleteSync(this.fenceSync);
+    this.fenceSync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+    gl.flush();
+  }
+
+  /**
+   * Whether the GPU has finished this face's last `draw()` (true where the context cannot tell):
+   * a page that draws often (the studio's camera) waits for it rather than queue more work on a
+   * slow renderer. WebGL updates the answer between tasks, so ask it in the next frame.
+   */
+  drawFinished() {
+    const { gl, fenceSync } = this;
+    if (!fenceSync || !this.usable()) return true;
+    if (gl.getSyncParameter(fenceSync, gl.SYNC_STATUS) !== gl.SIGNALED) return false;
+    gl.deleteSync(fenceSync);
+    this.fenceSync = null;
+    return true;
   }
 
   viewProjection(aspect) {

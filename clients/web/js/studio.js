@@ -13,6 +13,10 @@ import { Face, errorShower, parseControl } from "./face.js";
 import { fapText, isRefusal, participantHello } from "./protocol.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
 import { reconnectDelay } from "./reconnect.js";
+import { Camera } from "./camera.js";
+import { MEASURED, StillWindow, clampFaps, makeNeutral, measureFaps, toFaceSpace }
+  from "./face-fap.js";
+import { OneEuroBank } from "./one-euro.js";
 
 const FPS = 25;
 const FRAME_MS = 1000 / FPS;
@@ -27,6 +31,11 @@ const ui = {
   expression: $("expression"), expressionIntensity: $("expression-intensity"), expressionValue: $("expression-value"),
   viseme: $("viseme"), visemeBlend: $("viseme-blend"), visemeValue: $("viseme-value"),
   reset: $("reset"), record: $("record"), download: $("download"), peris: $("peris"), link: $("link"),
+  camera: $("camera"), calibrate: $("calibrate"), cameraOverlay: $("camera-overlay"),
+  cameraView: $("camera-view"), cameraCanvas: $("camera-canvas"), cameraStatus: $("camera-status"),
+  euroCutoff: $("euro-cutoff"), euroCutoffValue: $("euro-cutoff-value"), euroBeta: $("euro-beta"),
+  euroBetaValue: $("euro-beta-value"), euroOn: $("euro-on"),
+  studio: document.querySelector("main.studio"),
 };
 
 const state = {
@@ -52,6 +61,11 @@ const state = {
   faces: new Map(), // the others: stream id → Face
   view: { mode: "fap", peris: true, split: false, paused: false }, // what the others' faces follow
   errors: [],
+  cam: null, // the camera's state while it is on (below)
+  drawMs: null, // the own face's draw time until the GPU finished it, ms (a moving mean)
+  drawStarted: null, // when the own face's last draw began, until the GPU has finished it
+  nextDrawAt: 0, // while the camera runs, the own face draws again no sooner (CAMERA_DRAW_SHARE)
+  camera: null, // the Camera, made at its first use
 };
 
 const showError = errorShower(ui.errors, state.errors);
@@ -186,6 +200,152 @@ ui.download.addEventListener("click", () => {
   a.download = `${ui.name.value || "studio"}.fap`;
   a.click();
   setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+});
+
+// ---- the camera ----
+
+/**
+ * The One Euro filter runs on each FAP in the neutral face's own scale, so that one beta suits
+ * them all: displacements in FAPU0 (value / 1024: a share of the mouth width, eye separation…),
+ * angles in radians.
+ */
+const filterScale = (n) =>
+  (state.table.faps.find((f) => f.fap === n)?.unit === "AU" ? 1e-5 : 1 / 1024);
+
+function euroParams() {
+  return { minCutoff: Number(ui.euroCutoff.value), beta: Number(ui.euroBeta.value), dCutoff: 1 };
+}
+
+function setCamera(on) {
+  ui.camera.checked = on;
+  if (on && !state.cam) {
+    if (!state.table) return showError("the camera needs the FAP table (GET /api/faps)");
+    state.cam = {
+      still: new StillWindow(), neutral: null, filters: new OneEuroBank(euroParams()),
+      scales: new Map(MEASURED.map((n) => [n, filterScale(n)])), faps: null, face: false,
+    };
+    state.camera ??= new Camera({
+      overlay: ui.cameraCanvas, onFrame: cameraFrame, onError: cameraError,
+    });
+    state.camera.showOverlay = ui.cameraOverlay.checked;
+    ui.calibrate.disabled = false;
+    state.camera.start();
+  } else if (!on && state.cam) {
+    state.camera.stop();
+    state.cam = null;
+    ui.calibrate.disabled = true;
+    for (const n of MEASURED) if (state.sliders.has(n)) setFap(n, 0);
+  }
+}
+
+function cameraError(message) {
+  showError(message);
+  if (state.cam) setCamera(false);
+}
+
+/** The next still second is the neutral face (the FAPs are 0 until then). */
+function calibrate() {
+  if (!state.cam) return;
+  state.cam.still.reset();
+  state.cam.neutral = null;
+}
+
+function setOverlay(on) {
+  ui.cameraOverlay.checked = on;
+  ui.cameraView.hidden = !on;
+  ui.studio.classList.toggle("with-camera", on);
+  if (state.camera) {
+    state.camera.showOverlay = on;
+    if (on) state.camera.draw();
+  }
+}
+
+function setFilter({
+  minCutoff = Number(ui.euroCutoff.value), beta = Number(ui.euroBeta.value), on = ui.euroOn.checked,
+}) {
+  if (on !== ui.euroOn.checked) state.cam?.filters.reset();
+  ui.euroOn.checked = on;
+  ui.euroCutoff.value = minCutoff;
+  ui.euroBeta.value = beta;
+  ui.euroCutoffValue.textContent = String(minCutoff);
+  ui.euroBetaValue.textContent = String(beta);
+  state.cam?.filters.set(euroParams());
+}
+
+/** A tracked frame: the neutral face first, then the FAPs, filtered, into the published frame. */
+function cameraFrame(landmarks, { t, width, height }) {
+  const cam = state.cam;
+  if (!cam) return;
+  cam.face = !!landmarks;
+  if (!landmarks) return;
+  const points = toFaceSpace(landmarks, width, height);
+  if (!cam.neutral) {
+    const mean = cam.still.push(t, points);
+    if (!mean) return;
+    try {
+      cam.neutral = makeNeutral(mean);
+    } catch (e) {
+      showError(`calibration: ${e.message}`);
+      cam.still.reset();
+      return;
+    }
+    cam.filters.reset();
+  }
+  const { values } = measureFaps(cam.neutral, points, state.table.faps);
+  for (const n of MEASURED) {
+    if (values[n] === undefined || !ui.euroOn.checked) continue;
+    const k = cam.scales.get(n);
+    values[n] = cam.filters.filter(n, values[n] * k, t) / k;
+  }
+  cam.faps = clampFaps(values, state.table.faps);
+  // A constant mask while the camera runs: a FAP at 0 says "neutral", and packets stay small.
+  for (const [n, v] of cam.faps) {
+    state.frame.values[n] = v;
+    state.frame.mask[n] = 1;
+  }
+  cam.slidersStale = true;
+  frameChanged();
+}
+
+/** How often the sliders show the camera's FAPs, ms (each update lays the controls out). */
+const CAMERA_SLIDERS_MS = 250;
+
+function showCameraFaps(now) {
+  const cam = state.cam;
+  if (!cam?.slidersStale || now - (cam.slidersAt ?? 0) < CAMERA_SLIDERS_MS) return;
+  for (const [n, v] of cam.faps) {
+    const s = state.sliders.get(n);
+    if (s) {
+      s.input.value = v;
+      s.value.textContent = String(v);
+    }
+  }
+  cam.slidersStale = false;
+  cam.slidersAt = now;
+}
+
+function cameraStatus() {
+  if (!state.cam) return "off";
+  const { fps, trackMs } = state.camera.stats();
+  const tracking = `${fps.toFixed(1)} frames/s tracked, ${trackMs.toFixed(1)} ms each`;
+  if (!state.camera.mesh) return "starting: the camera and the face tracker…";
+  if (!state.cam.face) return `no face in view · ${tracking}`;
+  if (!state.cam.neutral) {
+    const m = state.cam.still.motion;
+    const motion = m === null ? "" : ` (motion ${m.toFixed(3)})`;
+    return `calibrating: hold a neutral face still for 1 s${motion}`;
+  }
+  return `tracking · ${tracking}`;
+}
+
+ui.camera.addEventListener("change", () => setCamera(ui.camera.checked));
+ui.calibrate.addEventListener("click", calibrate);
+ui.cameraOverlay.addEventListener("change", () => setOverlay(ui.cameraOverlay.checked));
+ui.euroCutoff.addEventListener("input", () => setFilter({}));
+ui.euroBeta.addEventListener("input", () => setFilter({}));
+ui.euroOn.addEventListener("change", () => {
+  state.cam?.filters.reset();
+  setFilter({});
 });
 
 // ---- the socket ----
@@ -335,11 +495,41 @@ onContextRestored(() => {
   for (const f of state.faces.values()) f.dirty = true;
 });
 
+/**
+ * While the camera runs, the own face takes at most this share of the GPU's time: where WebGL is
+ * slow (a software renderer takes a quarter of a second for james) the tracker's own image work,
+ * which waits behind the face's, keeps the rest, and the face shows the latest frame a few times
+ * a second; with a GPU it redraws at every frame. A draw's time runs from its start until the
+ * GPU says it is done (a fence), so it is measured wherever the work is done; one draw at most is
+ * in flight, and the face waits no more than CAMERA_DRAW_WAIT_MS between draws.
+ */
+const CAMERA_DRAW_SHARE = 0.2;
+const CAMERA_DRAW_WAIT_MS = 1000;
+
+/** Whether the own face may draw now; notes when the GPU finished the last draw. */
+function ownDrawAllowed(now) {
+  if (state.drawStarted !== null) {
+    if (!state.renderer.drawFinished()) return !state.cam;
+    const ms = now - state.drawStarted;
+    state.drawMs = state.drawMs === null ? ms : 0.8 * state.drawMs + 0.2 * ms;
+    const wait = Math.min(CAMERA_DRAW_WAIT_MS, state.drawMs * (1 / CAMERA_DRAW_SHARE - 1));
+    state.nextDrawAt = now + wait;
+    state.drawStarted = null;
+  }
+  return !state.cam || now >= state.nextDrawAt;
+}
+
 function animate(now) {
   publish(now);
-  if (state.redraw && state.renderer) {
+  showCameraFaps(now);
+  if (state.redraw && state.renderer && ownDrawAllowed(now)) {
     drawOwn();
+    state.drawStarted = now;
     state.redraw = false;
+  }
+  if (now - (state.statusAt ?? 0) > 250) {
+    ui.cameraStatus.textContent = cameraStatus();
+    state.statusAt = now;
   }
   ui.overlay.textContent = state.joined
     ? `publishing · ${state.published} frames sent · frame ${state.lastNumber}${state.recording ? ` · recording ${state.recording.length}` : ""}`
@@ -371,6 +561,7 @@ async function start() {
   await loadOwnFace();
   requestAnimationFrame(animate);
   if (params.get("token") && params.get("room")) join({ room: ui.room.value, token: ui.token.value, name: ui.name.value });
+  if (params.get("camera") === "1") setCamera(true);
 }
 
 start();
@@ -380,7 +571,10 @@ start();
  * `setFap(n, v)`, `setExpression`, `setViseme` move the controls as a person would; `frame()`
  * is what the page shows; `published()` how many frames it sent; `record(on)`, `recording()`
  * (its frames so far, or null) and `recordedText()` the .fap file the download button gives;
- * `others()` the other faces.
+ * `others()` the other faces; `setCamera(on)`, `calibrate()`, `setOverlay(on)`,
+ * `setFilter({minCutoff, beta, on})` as the camera's controls do, and `camera()` its state: whether
+ * it runs and is calibrated, the neutral face's FAPU0, the last FAPs it measured, its tracking
+ * rate and time per frame.
  */
 window.facecastStudio = {
   get ready() {
@@ -397,6 +591,22 @@ window.facecastStudio = {
   recording: () => state.recording?.length ?? null,
   recordedText,
   others: () => [...state.faces.values()].map((f) => ({ stream: f.stream, name: f.name, frame: f.frame?.number ?? null })),
+  setCamera,
+  calibrate,
+  setOverlay,
+  setFilter,
+  camera: () => ({
+    on: !!state.cam,
+    started: !!state.camera?.mesh && !!state.cam,
+    face: state.cam?.face ?? false,
+    calibrated: !!state.cam?.neutral,
+    motion: state.cam?.still.motion ?? null,
+    fapu0: state.cam?.neutral?.fapu0 ?? null,
+    faps: state.cam?.faps ?? null,
+    frames: state.camera?.frames ?? 0,
+    drawMs: state.drawMs,
+    ...(state.camera ? state.camera.stats() : {}),
+  }),
   pixels: () => {
     drawOwn();
     return { width: ui.canvas.width, height: ui.canvas.height, data: state.renderer.readPixels() };

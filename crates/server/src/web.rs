@@ -34,6 +34,10 @@ macro_rules! web_files {
 
 const HTML: &str = "text/html; charset=utf-8";
 const JS: &str = "text/javascript; charset=utf-8";
+const WASM: &str = "application/wasm";
+const BYTES: &str = "application/octet-stream";
+const TEXT: &str = "text/plain; charset=utf-8";
+const MARKDOWN: &str = "text/markdown; charset=utf-8";
 
 /// Every file the viewer is made of (a test checks the list against the folder).
 pub static FILES: &[WebFile] = web_files![
@@ -56,6 +60,18 @@ pub static FILES: &[WebFile] = web_files![
     ("js/studio.js", JS),
     ("js/viewer.js", JS),
     ("js/wire.js", JS),
+    ("js/camera.js", JS),
+    ("js/face-fap.js", JS),
+    ("js/one-euro.js", JS),
+    // The studio's face tracker: npm `@mediapipe/face_mesh`, as PROVENANCE.md there says.
+    ("vendor/face_mesh/LICENSE", TEXT),
+    ("vendor/face_mesh/PROVENANCE.md", MARKDOWN),
+    ("vendor/face_mesh/face_mesh.binarypb", BYTES),
+    ("vendor/face_mesh/face_mesh.js", JS),
+    ("vendor/face_mesh/face_mesh_solution_packed_assets.data", BYTES),
+    ("vendor/face_mesh/face_mesh_solution_packed_assets_loader.js", JS),
+    ("vendor/face_mesh/face_mesh_solution_simd_wasm_bin.js", JS),
+    ("vendor/face_mesh/face_mesh_solution_simd_wasm_bin.wasm", WASM),
 ];
 
 /// The pages' Content-Security-Policy: scripts, styles and connections from this server only
@@ -63,6 +79,17 @@ pub static FILES: &[WebFile] = web_files![
 /// mode's images), no framing.
 pub const CONTENT_SECURITY_POLICY: &str = "default-src 'none'; script-src 'self'; style-src 'self'; \
      img-src 'self' blob: data:; connect-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
+
+/// The studio's policy: the room pages' plus `'wasm-unsafe-eval'` and `'unsafe-eval'` for scripts,
+/// because its camera runs MediaPipe's face tracker (`vendor/face_mesh/`, served from here): a
+/// WebAssembly module, which a page may compile only with `'wasm-unsafe-eval'`, whose emscripten
+/// bindings (embind) build their JavaScript wrappers with `new Function`, which needs
+/// `'unsafe-eval'` (without it the tracker stops at its first binding: measured in Chromium).
+/// Scripts still come from this server only. The other pages run no WebAssembly and keep the
+/// stricter policy.
+pub const STUDIO_CONTENT_SECURITY_POLICY: &str = "default-src 'none'; \
+     script-src 'self' 'unsafe-eval' 'wasm-unsafe-eval'; style-src 'self'; img-src 'self' blob: data:; \
+     connect-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
 
 /// The embedded file at `path`, if any.
 pub fn file(path: &str) -> Option<&'static WebFile> {
@@ -93,7 +120,8 @@ fn serve(f: &'static WebFile, request: &HeaderMap) -> Response {
     headers.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
     headers.insert(header::X_CONTENT_TYPE_OPTIONS, HeaderValue::from_static("nosniff"));
     if f.content_type == HTML {
-        headers.insert(header::CONTENT_SECURITY_POLICY, HeaderValue::from_static(CONTENT_SECURITY_POLICY));
+        let policy = if f.path == "studio.html" { STUDIO_CONTENT_SECURITY_POLICY } else { CONTENT_SECURITY_POLICY };
+        headers.insert(header::CONTENT_SECURITY_POLICY, HeaderValue::from_static(policy));
         headers.insert(header::REFERRER_POLICY, HeaderValue::from_static("same-origin"));
     }
     let fresh = request
@@ -149,7 +177,7 @@ mod tests {
     fn the_table_holds_every_file_of_the_viewer() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../clients/web");
         let mut found = Vec::new();
-        for dir in ["", "css", "js"] {
+        for dir in ["", "css", "js", "vendor/face_mesh"] {
             for entry in std::fs::read_dir(root.join(dir)).unwrap() {
                 let path = entry.unwrap().path();
                 if path.is_file() {
@@ -162,15 +190,42 @@ mod tests {
         listed.sort();
         assert_eq!(listed, found);
         for f in FILES {
-            let ext = f.path.rsplit('.').next().unwrap();
+            let name = f.path.rsplit('/').next().unwrap();
+            let ext = if name.contains('.') { name.rsplit('.').next().unwrap() } else { name };
             let expected = match ext {
                 "html" => HTML,
                 "js" => JS,
                 "css" => "text/css; charset=utf-8",
+                "wasm" => WASM,
+                "data" | "binarypb" => BYTES,
+                "md" => MARKDOWN,
+                "LICENSE" => TEXT,
                 other => panic!("{}: no content type for .{other}", f.path),
             };
             assert_eq!(f.content_type, expected, "{}", f.path);
         }
+    }
+
+    /// Only the studio, which runs the face tracker, may compile WebAssembly (and evaluate its bindings).
+    #[test]
+    fn only_the_studio_page_allows_webassembly() {
+        let policy = |path: &str| {
+            let response = serve(file(path).unwrap(), &HeaderMap::new());
+            response.headers()[header::CONTENT_SECURITY_POLICY].to_str().unwrap().to_owned()
+        };
+        assert!(policy("studio.html").contains("script-src 'self' 'unsafe-eval' 'wasm-unsafe-eval';"));
+        for page in ["index.html", "room.html"] {
+            assert_eq!(policy(page), CONTENT_SECURITY_POLICY);
+            assert!(!policy(page).contains("wasm"));
+        }
+        assert_eq!(
+            STUDIO_CONTENT_SECURITY_POLICY.replace(" 'unsafe-eval' 'wasm-unsafe-eval'", ""),
+            CONTENT_SECURITY_POLICY,
+            "the studio's policy is the others' but for WebAssembly and its bindings"
+        );
+        let wasm = file("vendor/face_mesh/face_mesh_solution_simd_wasm_bin.wasm").unwrap();
+        assert_eq!(wasm.content_type, "application/wasm");
+        assert_eq!(&wasm.bytes[..4], b"\0asm");
     }
 
     #[test]
