@@ -29,9 +29,10 @@ export const FACE_PIXELS = `(p => { let face = 0, background = 0; for (let i = 0
   if (Math.abs(p.data[i] - 40) + Math.abs(p.data[i + 1] - 44) + Math.abs(p.data[i + 2] - 52) > 24) face++; else background++; }
   return { face, background }; })`;
 
-export async function launch(executable) {
+export async function launch(executable, extraFlags = []) {
   const profile = mkdtempSync(join(tmpdir(), "facecast-chromium-"));
-  const child = spawn(executable, [...CHROMIUM_FLAGS, `--user-data-dir=${profile}`, "about:blank"], {
+  const flags = [...CHROMIUM_FLAGS, ...extraFlags, `--user-data-dir=${profile}`, "about:blank"];
+  const child = spawn(executable, flags, {
     stdio: ["ignore", "ignore", "pipe", "pipe", "pipe"],
   });
   let stderr = "";
@@ -144,11 +145,11 @@ export async function openPage(browser, width, height) {
  * Runs a driver: launches `executable`, opens a page of `width` × `height`, and calls
  * `body(page, result)`, which fills `result`; then closes the browser and prints `result` as one
  * JSON line, with `failure` set if `body` threw (the Rust test reads that line). `result.console`
- * is the page's console.
+ * is the page's console. `extraFlags` go to Chromium after the usual ones.
  */
-export async function drive(executable, width, height, body) {
+export async function drive(executable, width, height, body, extraFlags = []) {
   const result = {};
-  const browser = await launch(executable);
+  const browser = await launch(executable, extraFlags);
   try {
     const page = await openPage(browser, width, height);
     await body(page, result);
