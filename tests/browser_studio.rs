@@ -89,6 +89,17 @@ async fn the_studio_publishes_what_its_sliders_show() {
 
     // Sliders for every low-level FAP, and the studio's own face drawn.
     assert_eq!(result["sliders"], 66);
+    // A gaze frame turns the eyes in the browser as in the engine (tests/render.rs): the face's
+    // own left is the image's right; each eye changes, and nothing much else.
+    let gaze = &result["gaze"];
+    println!("gaze: {gaze}");
+    for (look, sign) in [("left", 1.0), ("right", -1.0)] {
+        for eye in gaze[look].as_array().unwrap() {
+            let changed = eye["changed"].as_u64().unwrap();
+            assert!(changed > 20 && changed < gaze["pixels"].as_u64().unwrap() / 50, "{look}: {eye}");
+            assert!(sign * eye["shift"].as_f64().unwrap() > 1.0, "looking {look}, the iris moves: {eye}");
+        }
+    }
     assert!(result["ownPixels"].as_u64().unwrap() > 20_000, "the studio's face: {}", result["ownPixels"]);
     assert_eq!(
         result["slid"],
