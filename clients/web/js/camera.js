@@ -47,6 +47,7 @@ export class Camera {
     this.tracked = []; // [{at, trackMs, face}] over the last STATS_MS
     this.frames = 0;
     this.lastLandmarks = null;
+    this.held = false;
   }
 
   /** Opens the camera and starts tracking; resolves once the tracker has its models. */
@@ -85,6 +86,11 @@ export class Camera {
     }
   }
 
+  /** Holds the last tracked frame (its landmarks and image stay; new frames are not tracked). */
+  hold(on) {
+    this.held = on;
+  }
+
   stop() {
     this.running = false;
     this.stream?.getTracks().forEach((t) => t.stop());
@@ -101,7 +107,7 @@ export class Camera {
         ? this.video.requestVideoFrameCallback(() => r())
         : requestAnimationFrame(() => r())));
       const same = this.video.currentTime === lastTime;
-      if (!this.running || this.video.readyState < 2 || same) continue;
+      if (!this.running || this.held || this.video.readyState < 2 || same) continue;
       lastTime = this.video.currentTime;
       const started = performance.now();
       this.results = null;

@@ -129,6 +129,21 @@ export function loseContextForTests(afterMs) {
   setTimeout(() => extension.restoreContext(), afterMs);
 }
 
+/**
+ * Whether the page's WebGL is drawn by a software renderer (SwiftShader, llvmpipe: a machine
+ * without a usable GPU, a VM, a blocklisted driver), where a face costs a good part of a core.
+ */
+export function softwareRenderer() {
+  try {
+    const { gl } = sharedContext();
+    const info = gl.getExtension("WEBGL_debug_renderer_info");
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
+  }
+}
+
 /** Whether faces can be drawn here: WebGL2, and the shaders build. */
 export function webgl2Available() {
   try {

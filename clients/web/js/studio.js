@@ -8,7 +8,7 @@
 import { emptyFrame, parseDataFrame } from "./wire.js";
 import { deform } from "./deform.js";
 import { animatedPart, loadModel, periExponents } from "./model.js";
-import { FaceRenderer, Orbit, onContextRestored } from "./render.js";
+import { FaceRenderer, Orbit, onContextRestored, softwareRenderer } from "./render.js";
 import { Face, errorShower, parseControl } from "./face.js";
 import { fapText, isRefusal, participantHello } from "./protocol.js";
 import { fapFile, frameLines, headerLine } from "./fap-text.js";
@@ -64,7 +64,8 @@ const state = {
   cam: null, // the camera's state while it is on (below)
   drawMs: null, // the own face's draw time until the GPU finished it, ms (a moving mean)
   drawStarted: null, // when the own face's last draw began, until the GPU has finished it
-  nextDrawAt: 0, // while the camera runs, the own face draws again no sooner (CAMERA_DRAW_SHARE)
+  nextDrawAt: 0, // while the camera runs, the own face draws again no sooner (ownDrawAllowed)
+  software: false, // whether WebGL is a software renderer here
   camera: null, // the Camera, made at its first use
 };
 
@@ -473,6 +474,7 @@ async function loadOwnFace() {
   try {
     state.model = await loadModel("default");
     state.renderer = new FaceRenderer(ui.canvas, state.model);
+    state.software = softwareRenderer();
     state.renderer.orbit = new Orbit(ui.canvas, () => (state.redraw = true));
     state.positions = new Float32Array(state.model.mesh.rest.length);
     state.redraw = true;
@@ -496,27 +498,24 @@ onContextRestored(() => {
 });
 
 /**
- * While the camera runs, the own face takes at most this share of the GPU's time: where WebGL is
- * slow (a software renderer takes a quarter of a second for james) the tracker's own image work,
- * which waits behind the face's, keeps the rest, and the face shows the latest frame a few times
- * a second; with a GPU it redraws at every frame. A draw's time runs from its start until the
- * GPU says it is done (a fence), so it is measured wherever the work is done; one draw at most is
- * in flight, and the face waits no more than CAMERA_DRAW_WAIT_MS between draws.
+ * While the camera runs, the own face draws only once the GPU has finished its last draw (a
+ * fence), so that its work never queues up before the tracker's own image upload and read-back;
+ * on a software renderer (a face takes about 250 ms of SwiftShader) also no more than twice a
+ * second, so that the tracker keeps most of the machine. On a GPU it redraws at every frame.
  */
-const CAMERA_DRAW_SHARE = 0.2;
-const CAMERA_DRAW_WAIT_MS = 1000;
+const CAMERA_SOFTWARE_DRAW_MS = 500;
 
 /** Whether the own face may draw now; notes when the GPU finished the last draw. */
 function ownDrawAllowed(now) {
+  if (!state.cam) return true;
   if (state.drawStarted !== null) {
-    if (!state.renderer.drawFinished()) return !state.cam;
+    if (!state.renderer.drawFinished()) return false;
     const ms = now - state.drawStarted;
     state.drawMs = state.drawMs === null ? ms : 0.8 * state.drawMs + 0.2 * ms;
-    const wait = Math.min(CAMERA_DRAW_WAIT_MS, state.drawMs * (1 / CAMERA_DRAW_SHARE - 1));
-    state.nextDrawAt = now + wait;
+    state.nextDrawAt = state.drawStarted + (state.software ? CAMERA_SOFTWARE_DRAW_MS : 0);
     state.drawStarted = null;
   }
-  return !state.cam || now >= state.nextDrawAt;
+  return now >= state.nextDrawAt;
 }
 
 function animate(now) {
@@ -572,7 +571,8 @@ start();
  * is what the page shows; `published()` how many frames it sent; `record(on)`, `recording()`
  * (its frames so far, or null) and `recordedText()` the .fap file the download button gives;
  * `others()` the other faces; `setCamera(on)`, `calibrate()`, `setOverlay(on)`,
- * `setFilter({minCutoff, beta, on})` as the camera's controls do, and `camera()` its state: whether
+ * `setFilter({minCutoff, beta, on})` as the camera's controls do, `holdCamera(on)` holds the
+ * last tracked frame (for figures), and `camera()` its state: whether
  * it runs and is calibrated, the neutral face's FAPU0, the last FAPs it measured, its tracking
  * rate and time per frame.
  */
@@ -595,6 +595,7 @@ window.facecastStudio = {
   calibrate,
   setOverlay,
   setFilter,
+  holdCamera: (on) => state.camera?.hold(on),
   camera: () => ({
     on: !!state.cam,
     started: !!state.camera?.mesh && !!state.cam,
@@ -605,6 +606,7 @@ window.facecastStudio = {
     faps: state.cam?.faps ?? null,
     frames: state.camera?.frames ?? 0,
     drawMs: state.drawMs,
+    software: state.software,
     ...(state.camera ? state.camera.stats() : {}),
   }),
   pixels: () => {
