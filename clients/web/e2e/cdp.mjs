@@ -110,9 +110,12 @@ export function waitForViewer(page, what, expression, timeoutMs) {
   return waitFor(page, what, expression, "window.facecastTest ? facecastTest.errors() : 'no test hook'", timeoutMs);
 }
 
-/** A page (tab) of `browser` with the methods the driver needs. */
-export async function openPage(browser, width, height) {
-  const { targetId } = await browser.send("Target.createTarget", { url: "about:blank" });
+/**
+ * A page (tab) of `browser` with the methods the driver needs; with `newWindow`, in a window of
+ * its own, so that it and the pages before it are all visible (a tab in front hides the others).
+ */
+export async function openPage(browser, width, height, { newWindow = false } = {}) {
+  const { targetId } = await browser.send("Target.createTarget", { url: "about:blank", newWindow });
   const { sessionId } = await browser.send("Target.attachToTarget", { targetId, flatten: true });
   const send = (method, params) => browser.send(method, params, sessionId);
   const consoleLines = [];

@@ -22,6 +22,10 @@ const flags = [
   "--use-fake-device-for-media-stream",
   `--use-file-for-fake-video-capture=${clip}`,
   "--autoplay-policy=no-user-gesture-required",
+  // A headless page counts as a background one, whose work Chromium puts last: not this one.
+  "--disable-renderer-backgrounding",
+  "--disable-background-timer-throttling",
+  "--disable-backgrounding-occluded-windows",
 ];
 
 await drive(chromium, 1400, 1000, async (page, result) => {
