@@ -7,7 +7,8 @@
 // phase, the frames tracked and published per second, the tracker's time per frame and the own
 // face's draw time. Then a room viewer watches (a second page, frame mode: the server draws),
 // the studio holds the clip's smile, and OUT_DIR/webcam.png is the studio with the image +
-// landmarks overlay on, next to that viewer. Prints one JSON object.
+// landmarks overlay on, next to that viewer (docs/figures/webcam.png is one, at 3/4 size).
+// Prints one JSON object.
 // The commands around it are in docs/benchmarks.md ("The webcam").
 
 import { writeFileSync, mkdirSync } from "node:fs";
