@@ -246,13 +246,12 @@ async fn sigkill_while_recording_leaves_a_readable_recording_that_replays() {
     let mut viewer = ViewerClient::connect(&server.url, "kill", None).await.unwrap();
     let file = files[0].file_name().unwrap().to_str().unwrap();
     let answer = start_replay(&server.url, "kill", &room.token, file, Some("ghost"), false).await.unwrap();
-    assert_eq!(answer["frames"], got.len());
-    assert_eq!(answer["fps"], "25/1");
+    assert_eq!((answer.frames, answer.fps.as_str(), answer.looping), (got.len(), "25/1", false));
     let replayed = frames_named(&mut viewer, "ghost", got.len()).await;
     assert_eq!(replayed, got);
 
     let answer = start_replay(&server.url, "kill", &room.token, file, Some("loop"), true).await.unwrap();
-    assert_eq!(answer["loop"], true);
+    assert!(answer.looping);
     let looped = frames_named(&mut viewer, "loop", got.len() + 3).await;
     assert_eq!(looped[..got.len()], got[..]);
     let span = got.last().unwrap().number + 1;

@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 pub use facecast_protocol::CreatedRoom;
-use facecast_protocol::RoomRequest;
+use facecast_protocol::{ReplayRequest, ReplayStarted, RoomRequest};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
@@ -84,8 +84,7 @@ pub async fn create_room(url: &str, room: Option<&str>, private: bool) -> Result
 
 /// `POST /api/rooms/{room}/replay`: asks the server to replay the recording `file` (a name in its
 /// record folder) into `room` as participant `name` (the server picks one if `None`), once or
-/// looping. `token` is the room's join token or the admin token. Returns the server's answer
-/// (JSON with `room`, `name`, `stream`, `frames`, `fps`, `loop`).
+/// looping. `token` is the room's join token or the admin token. Returns the server's answer.
 pub async fn start_replay(
     url: &str,
     room: &str,
@@ -93,8 +92,10 @@ pub async fn start_replay(
     file: &str,
     name: Option<&str>,
     looping: bool,
-) -> Result<serde_json::Value, ClientError> {
-    let body = serde_json::json!({"file": file, "name": name, "loop": looping}).to_string();
+) -> Result<ReplayStarted, ClientError> {
+    let request = ReplayRequest { file: file.to_owned(), name: name.map(str::to_owned), looping };
+    let body = serde_json::to_string(&request)
+        .map_err(|e| ClientError::Http { url: url.to_owned(), error: format!("replaying {file}: {e}") })?;
     let path = format!("/api/rooms/{room}/replay");
     let (status, answer) = request_with_token(url, "POST", &path, &body, Some(token)).await?;
     let refused = |error: String| ClientError::Http { url: url.to_owned(), error };

@@ -9,7 +9,8 @@
 //! - [`ErrorCode`]: every code the server sends, its wire name, HTTP status and close code;
 //! - the close codes (`CLOSE_*`) and the fixed close reasons (`REASON_*`), [`close_reason`];
 //! - the viewer modes: [`ViewMode`], [`ImageFormat`], the [`FRAME_SIZES`] a size snaps to;
-//! - the bodies of `POST /api/rooms`: [`RoomRequest`], [`CreatedRoom`];
+//! - the bodies of `POST /api/rooms`: [`RoomRequest`], [`CreatedRoom`]; and of
+//!   `POST /api/rooms/{room}/replay`: [`ReplayRequest`], [`ReplayStarted`];
 //! - data frames, binary: a stream tag (LEB128) and a packet ([`data_frame`],
 //!   [`split_data_frame`]), or tag 0 and an image ([`ImageHeader`], [`image_frame`],
 //!   [`parse_data_frame`]).
@@ -48,5 +49,5 @@ pub use data::{
     DataFrame, DataFrameError, IMAGE_TAG, ImageFrameError, ImageHeader, ImageKind, MAX_TAG_BYTES, TagError, data_frame,
     image_frame, parse_data_frame, split_data_frame, write_data_frame,
 };
-pub use http::{CreatedRoom, RoomRequest, null_is_default};
+pub use http::{CreatedRoom, ReplayRequest, ReplayStarted, RoomRequest, null_is_default};
 pub use view::{FRAME_SIZES, ImageFormat, MIN_FRAME_SIZE, ViewMode, frame_size};

@@ -215,7 +215,7 @@ async fn remove_participant(
 }
 
 /// `POST /api/rooms/{room}/replay`: the room's join token (or the admin token) as a bearer token,
-/// and a [`replay::ReplayRequest`]. Only the admin token replays another room's recording.
+/// and a [`facecast_protocol::ReplayRequest`]. Only the admin token replays another room's recording.
 async fn start_replay(
     State(app): State<Arc<AppState>>,
     Path(room): Path<String>,
@@ -226,7 +226,7 @@ async fn start_replay(
         Ok(room) => room,
         Err(refused) => return refused,
     };
-    let request: replay::ReplayRequest = match serde_json::from_slice(&body) {
+    let request: facecast_protocol::ReplayRequest = match serde_json::from_slice(&body) {
         Ok(r) => r,
         Err(e) => return json_error(ErrorCode::BadRequest, format!("request body: {e}")),
     };

@@ -16,7 +16,6 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use fap_codec::{FapFrame, FrameRate};
-use serde::{Deserialize, Serialize};
 
 use crate::ingest::{rate_error, rate_in_bounds};
 use crate::metrics::{self, Metrics};
@@ -25,39 +24,7 @@ use crate::room::{JoinError, Publisher, Room, frame_interval};
 use crate::server::AppState;
 use crate::shutdown::Shutdown;
 use facecast_protocol::is_valid_name;
-use facecast_protocol::{ErrorCode, StreamId};
-
-/// `POST /api/rooms/{room}/replay` body.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ReplayRequest {
-    /// The recording, a file name in the record folder.
-    pub file: String,
-    /// The participant name it plays under (default: `replay-` and the file's stem, cut to 64).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Start again after the last frame, until the server stops.
-    #[serde(default, rename = "loop", deserialize_with = "facecast_protocol::null_is_default")]
-    pub looping: bool,
-}
-
-/// `POST /api/rooms/{room}/replay` answer.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
-pub struct ReplayStarted {
-    /// The room.
-    pub room: String,
-    /// The participant name the replay plays under.
-    pub name: String,
-    /// Its stream's tag.
-    pub stream: StreamId,
-    /// Frames in one pass.
-    pub frames: usize,
-    /// The rate it is paced at, as `NUM/DEN`.
-    pub fps: String,
-    /// Whether it loops.
-    #[serde(rename = "loop")]
-    pub looping: bool,
-}
+use facecast_protocol::{ErrorCode, ReplayRequest, ReplayStarted};
 
 /// Why a replay did not start.
 #[derive(Debug)]
