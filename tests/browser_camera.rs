@@ -17,12 +17,15 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::browser::{Driver, artifacts, chromium_or_skip, james_server, repo};
-use common::within;
 use facecast_client::{Event, ViewerClient};
 
 const ROOM: &str = "camera-test";
 /// The fake camera's rate for an MJPEG file (Chromium's file capture device).
 const CLIP_FPS: f64 = 30.0;
+/// The frames the test watches after calibration, or as many as come in `MAX_SECONDS` (on a slow
+/// machine the tracker makes a few a second; 30 are the least asserted).
+const FRAMES: usize = 80;
+const MAX_SECONDS: u64 = 45;
 
 /// Pearson's correlation of two equally long series.
 fn correlation(a: &[f64], b: &[f64]) -> f64 {
@@ -61,7 +64,8 @@ async fn the_studio_camera_publishes_the_clips_smile() {
             token.as_ref(),
             out.as_os_str(),
             clip.as_os_str(),
-            "10".as_ref(),
+            FRAMES.to_string().as_ref(),
+            MAX_SECONDS.to_string().as_ref(),
         ],
     );
     let mut line = tokio::task::block_in_place(|| driver.next_line("CALIBRATED or its result"));
@@ -70,8 +74,9 @@ async fn the_studio_camera_publishes_the_clips_smile() {
     if line == "CALIBRATED" {
         let mut stream = None;
         let started = Instant::now();
-        within("the studio's frames", async {
-            while started.elapsed() < Duration::from_secs(10) {
+        // Bounded by itself: each wait is at most 2 s, the whole at most MAX_SECONDS.
+        async {
+            while received.len() < FRAMES && started.elapsed() < Duration::from_secs(MAX_SECONDS) {
                 let Ok(event) = tokio::time::timeout(Duration::from_secs(2), viewer.next_event()).await else {
                     continue;
                 };
@@ -87,7 +92,7 @@ async fn the_studio_camera_publishes_the_clips_smile() {
                     _ => {}
                 }
             }
-        })
+        }
         .await;
         line = tokio::task::block_in_place(|| driver.next_line("its result"));
     }

@@ -13,24 +13,14 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage, waitFor as waitForIn, waitForViewer } from "./cdp.mjs";
+import { launch, openPage, waitForViewer } from "./cdp.mjs";
+import { fakeCameraFlags, openCalibratedStudio } from "./camera-studio.mjs";
 
 const [chromium, url, room, token, out, clip, seconds = "15"] = process.argv.slice(2);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const waitFor = (page, what, expression, timeoutMs) => waitForIn(page, what, expression,
-  "window.facecastStudio ? facecastStudio.errors() : 'no test hook'", timeoutMs);
 
-const flags = [
-  "--use-fake-ui-for-media-stream",
-  "--use-fake-device-for-media-stream",
-  `--use-file-for-fake-video-capture=${clip}`,
-  "--autoplay-policy=no-user-gesture-required",
-  // A headless page counts as a background one, whose work Chromium puts last: not these.
-  "--disable-renderer-backgrounding",
-  "--disable-background-timer-throttling",
-  "--disable-backgrounding-occluded-windows",
-];
+const flags = fakeCameraFlags(clip);
 
 /** One phase: the filter on or off for SECONDS; what it published, and how fast. */
 async function phase(page, smooth, name) {
@@ -84,18 +74,7 @@ const result = {};
 const browser = await launch(chromium, flags);
 try {
   const page = await openPage(browser, 1280, 900);
-  const query = new URLSearchParams({ room, token, name: "cam", camera: "1" });
-  const opened = Date.now();
-  await page.navigate(`${url}/studio?${query}`);
-  await waitFor(page, "the studio to join and draw",
-    "!!window.facecastStudio && facecastStudio.ready");
-  await waitFor(page, "the camera and its tracker to start", "facecastStudio.camera().started",
-    60000);
-  result.startedMs = Date.now() - opened;
-  await waitFor(page, "the calibration", "facecastStudio.camera().calibrated", 30000);
-  result.calibratedMs = Date.now() - opened;
-  result.fapu0 = await page.evaluate("facecastStudio.camera().fapu0");
-  result.software = await page.evaluate("facecastStudio.camera().software");
+  await openCalibratedStudio(page, { url, room, token }, result);
   result.raw = await phase(page, false, "webcam-raw");
   result.smoothed = await phase(page, true, "webcam-smoothed");
 
@@ -107,9 +86,9 @@ try {
     60000);
   await page.evaluate("facecastStudio.setOverlay(true)");
   await sleep(2000);
-  // The figure in the clip's smile: the page holds the tracked frame as soon as the outer corners are
-  // stretched (polled by the page itself, no round trip), and the studio's face and the viewer's
-  // catch up with that frame.
+  // The figure in the clip's smile: the page holds the tracked frame as soon as the outer
+  // corners are stretched (polled by the page itself, no round trip), and the studio's face and
+  // the viewer's catch up with that frame.
   // (Unsmoothed: with both pages sharing the machine a few frames of the smile are tracked.)
   await page.evaluate("facecastStudio.setFilter({ on: false })");
   await page.evaluate(`new Promise((resolve, reject) => {

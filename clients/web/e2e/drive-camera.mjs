@@ -1,53 +1,38 @@
 // Drives the studio's camera in headless Chromium for tests/browser_camera.rs and prints one JSON
 // object of what it saw (the Rust test watches the studio's stream with its own viewer):
-//   node drive-camera.mjs CHROMIUM URL ROOM TOKEN OUT_DIR CLIP.mjpeg [SECONDS]
+//   node drive-camera.mjs CHROMIUM URL ROOM TOKEN OUT_DIR CLIP.mjpeg [FRAMES [SECONDS]]
 // Chromium's fake camera plays CLIP (looping, 30 frames a second); the page is
 // /studio?room=ROOM&token=TOKEN&name=cam&camera=1, which joins and starts the camera at once.
 // Once the studio has calibrated (the clip's first still second) it prints CALIBRATED, measures
-// for SECONDS (default 10): the tracker's rate and time per frame, the frames published; then
+// until the studio has published FRAMES more (default 90) or for SECONDS (default 45), whichever
+// comes first (a slow machine tracks fewer frames a second): the tracker's rate and time per
+// frame, the frames published; then
 // turns the image + landmarks overlay on and leaves OUT_DIR/studio-camera.png.
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { drive, waitFor as waitForIn } from "./cdp.mjs";
+import { drive } from "./cdp.mjs";
+import { fakeCameraFlags, openCalibratedStudio } from "./camera-studio.mjs";
 
-const [chromium, url, room, token, out, clip, seconds = "10"] = process.argv.slice(2);
+const [chromium, url, room, token, out, clip, frames = "90", seconds = "45"] =
+  process.argv.slice(2);
 mkdirSync(out, { recursive: true });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const waitFor = (page, what, expression, timeoutMs) => waitForIn(page, what, expression,
-  "window.facecastStudio ? facecastStudio.errors() : 'no test hook'", timeoutMs);
 
-const flags = [
-  "--use-fake-ui-for-media-stream",
-  "--use-fake-device-for-media-stream",
-  `--use-file-for-fake-video-capture=${clip}`,
-  "--autoplay-policy=no-user-gesture-required",
-  // A headless page counts as a background one, whose work Chromium puts last: not this one.
-  "--disable-renderer-backgrounding",
-  "--disable-background-timer-throttling",
-  "--disable-backgrounding-occluded-windows",
-];
+const flags = fakeCameraFlags(clip);
 
 await drive(chromium, 1400, 1000, async (page, result) => {
-  const query = new URLSearchParams({ room, token, name: "cam", camera: "1" });
-  const opened = Date.now();
-  await page.navigate(`${url}/studio?${query}`);
-  await waitFor(page, "the studio to join and draw",
-    "!!window.facecastStudio && facecastStudio.ready");
-  await waitFor(page, "the camera and its tracker to start", "facecastStudio.camera().started",
-    60000);
-  result.startedMs = Date.now() - opened;
-  await waitFor(page, "the calibration", "facecastStudio.camera().calibrated", 30000);
-  result.calibratedMs = Date.now() - opened;
-  result.fapu0 = await page.evaluate("facecastStudio.camera().fapu0");
+  await openCalibratedStudio(page, { url, room, token }, result);
   process.stdout.write("CALIBRATED\n");
   const COUNTS = "({ p: facecastStudio.published(), f: facecastStudio.camera().frames, "
     + "t: performance.now() })";
   const first = await page.evaluate(COUNTS);
   const samples = [];
   const end = Date.now() + Number(seconds) * 1000;
-  while (Date.now() < end) {
+  let published = first.p;
+  while (Date.now() < end && published - first.p < Number(frames)) {
     await sleep(500);
+    published = await page.evaluate("facecastStudio.published()");
     samples.push(await page.evaluate(
       "(c => ({ fps: c.fps, trackMs: c.trackMs }))(facecastStudio.camera())"));
   }
