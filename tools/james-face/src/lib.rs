@@ -27,10 +27,22 @@ use peri_engine::model::parse_obj;
 pub const NAME: &str = "james";
 /// The texture's width after resizing, pixels.
 pub const TEXTURE_WIDTH: u32 = 1024;
-/// Rows added under the photo for the mouth cavity's dark strip.
+/// Rows added under the photo for the mouth cavity's strip (the lips' inside at its top, the throat
+/// at its bottom).
 pub const STRIP_ROWS: u32 = 32;
-/// Rows added under the cavity strip for the upper teeth.
-pub const TEETH_ROWS: u32 = 16;
+/// Where down the cavity strip (0 top, 1 bottom) each depth takes its colour: the lips' inside at
+/// the cut, the fold behind the teeth and the roof, the upper and lower rows, the back row.
+pub const CAVITY_DEPTHS: [f64; 4] = [0.0, 0.3, 0.62, 1.0];
+/// The painted teeth from the middle of the mouth outward (central incisor, lateral incisor, canine,
+/// two premolars, a molar): the width each shows seen from the front, cm (a real adult's crowns
+/// are 8.5, 6.5, 7.5, 7, 6.5, 10 mm wide; the arch turns the back ones away).
+pub const UPPER_TEETH: [f64; 6] = [0.85, 0.66, 0.52, 0.4, 0.34, 0.3];
+/// The same for the lower teeth (crowns 5, 5.5, 7, 7, 7, 11 mm).
+pub const LOWER_TEETH: [f64; 6] = [0.52, 0.56, 0.52, 0.4, 0.34, 0.3];
+/// Rows added under the cavity strip for the upper teeth (gum at the top, biting edge at the bottom).
+pub const TEETH_ROWS: u32 = 40;
+/// Rows added under the upper teeth for the lower teeth (biting edge at the top, gum at the bottom).
+pub const LOWER_TEETH_ROWS: u32 = 32;
 /// Rows added under the teeth strip for the tongue's colour.
 pub const TONGUE_ROWS: u32 = 16;
 /// The tongue grid: columns across and rows from tip to back.
@@ -43,6 +55,13 @@ pub const TRIM_BELOW_CHIN: f64 = 3.5;
 pub const JAW_SIDE_SLOPE: f64 = 0.8;
 /// The brightest channel of the eyeballs' iris colour (its hue is the photo's).
 pub const IRIS_BRIGHTNESS: f64 = 120.0;
+/// How far above the lip line the upper teeth's gum line lies, cm: a real upper incisor's crown is
+/// about 1 cm tall, so a lip raised by a broad smile uncovers tooth rather than a gap.
+pub const UPPER_GUM: f64 = 0.85;
+/// How far below the lip line the lower teeth's gum line lies, cm.
+pub const LOWER_GUM: f64 = 0.7;
+/// The teeth lie at least this far behind the skin in front of them, cm.
+pub const TEETH_BEHIND_SKIN: f64 = 0.3;
 /// Up to this far above the chin, triangles coloured like the shirt are trimmed, cm.
 pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 
@@ -51,7 +70,8 @@ pub const COLLAR_ABOVE_CHIN: f64 = 2.5;
 pub const NOT_ANIMATED: [u8; 6] = [27, 28, 65, 66, 67, 68];
 
 /// The FAPs confined to each region, by region name.
-pub const REGION_FAPS: [(&str, &[u8]); 7] = [
+pub const REGION_FAPS: [(&str, &[u8]); 8] = [
+    ("corners", &[6, 7, 12, 13, 53, 54, 59, 60]),
     ("upper_lid_l", &[19]),
     ("lower_lid_l", &[21]),
     ("upper_lid_r", &[20]),
@@ -450,7 +470,12 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     }
     let line: Vec<DVec3> = path.iter().map(|&p| w.pos[p as usize]).collect();
     let line_y = move |x: f64| interpolate_y(&line, x);
-    let mut mouth = cut_mouth(&mut w, &path, &line_y);
+    let skin_z = |x: f64, y: f64| {
+        spos.iter()
+            .filter(|q| (q.x - x).powi(2) + (q.y - y).powi(2) < 0.09)
+            .fold(f64::INFINITY, |z, q| if z.is_finite() { z.max(q.z) } else { q.z })
+    };
+    let mut mouth = cut_mouth(&mut w, &path, &line_y, skin_z);
     add_tongue(&mut w, &mut mouth, &line_y);
     let lower_of = |p: u32| mouth.lower[mouth.path.iter().position(|&q| q == p).expect("on the cut")];
 
@@ -662,6 +687,13 @@ pub fn build(inputs: &Inputs) -> (Built, Vec<u8>) {
     let eyeballs = eyes::add(&mut w, [&sites[0], &sites[1]], &skin, &keep, iris_rgb);
     fps.insert("3.5".into(), eyeballs.eyes[0].vertices[0]);
     fps.insert("3.6".into(), eyeballs.eyes[1].vertices[0]);
+    // The lip corners' FAPs move the skin (the cheeks with them), the lips and the cavity's dark rows,
+    // never the teeth, the tongue or the eyes.
+    let mut corners: Vec<u32> = skin.iter().chain(&mouth.cavity_upper).chain(&mouth.cavity_lower).copied().collect();
+    corners.extend(mouth.path.iter().chain(&mouth.lower));
+    corners.sort_unstable();
+    corners.dedup();
+    regions.insert("corners".into(), corners);
     regions.insert("skin".into(), skin);
 
     let texture = texture(&mut w, &inputs.jpg, &mouth, &eyeballs);
@@ -956,7 +988,7 @@ fn shortest_path(w: &Work, from: u32, to: u32) -> Vec<u32> {
 
 /// Duplicates the cut's interior positions for the triangles below the lip line, and builds the
 /// cavity behind the opening.
-fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
+fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64, skin_z: impl Fn(f64, f64) -> f64) -> Mouth {
     let n = path.len();
     assert!(n >= 4, "a lip line of several edges");
     let interior: BTreeMap<u32, usize> = path[1..n - 1].iter().enumerate().map(|(i, &p)| (p, i + 1)).collect();
@@ -978,10 +1010,12 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
             }
         }
     }
-    // The cavity: behind each interior position of the cut, a row of upper teeth hanging just behind
-    // the upper lip, an upper, a back and a lower row, deepest in the middle; fans close it at the
-    // corners. Texture coordinates are set by `texture` (the dark and the teeth strips) from the
-    // code each corner carries.
+    // The cavity: behind each interior position of the cut, upper teeth hanging behind the upper lip
+    // (their gum line high enough that a raised lip shows tooth, not a dark gap), lower teeth just
+    // behind the upper teeth's edge, and an upper, a back and a lower row, deepest in the middle;
+    // fans close it at the corners. The teeth follow a dental arch: further back toward the corners,
+    // and never closer than TEETH_BEHIND_SKIN to the skin in front of them. Texture coordinates are set
+    // by `texture` (the dark and the teeth strips) from the code each corner carries.
     let mut m = Mouth { path: path.to_vec(), lower: lower.clone(), ..Mouth::default() };
     let (mut teeth, mut up_row, mut back_row, mut low_row) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut low_teeth, mut teeth_gum, mut low_gum) = (Vec::new(), Vec::new(), Vec::new());
@@ -989,18 +1023,21 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
         w.pos.push(p);
         row.push((w.pos.len() - 1) as u32);
     };
+    let behind = |p: DVec3| DVec3::new(p.x, p.y, p.z.min(skin_z(p.x, p.y) - TEETH_BEHIND_SKIN));
     for (k, &p) in path.iter().enumerate().take(n - 1).skip(1) {
         let t = k as f64 / (n - 1) as f64;
         let s = 4.0 * t * (1.0 - t);
+        // The teeth's height profile: full across the front, shorter only near the corners.
+        let h = s.sqrt();
         let base = w.pos[p as usize];
-        let depth = 0.5 + 1.3 * s;
-        push(w, base + DVec3::new(0.0, 0.1 * s, -0.3), &mut teeth_gum);
-        push(w, base + DVec3::new(0.0, -0.3 * s, -0.3), &mut teeth);
-        push(w, base + DVec3::new(0.0, 0.7 * s, -depth * 0.6), &mut up_row);
-        push(w, base + DVec3::new(0.0, 0.0, -depth), &mut back_row);
-        push(w, base + DVec3::new(0.0, -0.7 * s, -depth * 0.6), &mut low_row);
-        push(w, base + DVec3::new(0.0, -0.05 * s, -0.4), &mut low_teeth);
-        push(w, base + DVec3::new(0.0, -0.4 * s, -0.35), &mut low_gum);
+        let arch = 0.3 + 0.45 * (1.0 - s);
+        push(w, behind(base + DVec3::new(0.0, UPPER_GUM * h, -arch - 0.15)), &mut teeth_gum);
+        push(w, behind(base + DVec3::new(0.0, -0.2 * h, -arch)), &mut teeth);
+        push(w, base + DVec3::new(0.0, 0.6 * s, -(arch + 0.45 + 0.45 * s)), &mut up_row);
+        push(w, base + DVec3::new(0.0, 0.0, -(arch + 0.9 + 0.6 * s)), &mut back_row);
+        push(w, base + DVec3::new(0.0, -0.6 * s, -(arch + 0.55 + 0.45 * s)), &mut low_row);
+        push(w, behind(base + DVec3::new(0.0, -0.05 * h, -arch - 0.12)), &mut low_teeth);
+        push(w, behind(base + DVec3::new(0.0, -LOWER_GUM * h, -arch - 0.25)), &mut low_gum);
     }
     m.teeth.extend(&teeth_gum);
     m.teeth_lower = low_teeth.clone();
@@ -1013,8 +1050,16 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
         [&path[1..n - 1], &teeth_gum, &teeth, &up_row, &back_row, &low_row, &low_teeth, &low_gum, &lower[1..n - 1]];
     // Each strip's two rows' codes (see `CavityCode`).
     use CavityCode::*;
-    let codes =
-        [(Roof, Roof), (Gum, Edge), (Roof, Mid), (Mid, Back), (Back, Mid), (Mid, Roof), (Edge, Gum), (Roof, Roof)];
+    let codes = [
+        (Lip, Roof),
+        (Gum, Edge),
+        (Roof, Mid),
+        (Mid, Back),
+        (Back, Mid),
+        (Mid, Roof),
+        (LowerEdge, LowerGum),
+        (Roof, Lip),
+    ];
     let (cr, cl) = (path[0], path[n - 1]);
     for (r, &(ca, cb)) in codes.iter().enumerate() {
         let (a, b) = (rows[r], rows[r + 1]);
@@ -1037,21 +1082,27 @@ fn cut_mouth(w: &mut Work, path: &[u32], line_y: impl Fn(f64) -> f64) -> Mouth {
 
 /// Texture coordinate indices from here up mark cavity corners until [`texture`] places them:
 /// `CAVITY_MARK + CavityCode`.
-const CAVITY_MARK: u32 = u32::MAX - 16;
+const CAVITY_MARK: u32 = u32::MAX - 24;
 
 /// Where in the strips a cavity corner takes its colour.
 #[derive(Clone, Copy, Debug)]
 enum CavityCode {
-    /// The roof just behind the teeth.
+    /// The roof just behind the teeth, and the fold between the lips' inside and the gums.
     Roof = 1,
     /// The upper and lower rows.
     Mid = 2,
     /// The back row: darkest.
     Back = 3,
-    /// The teeth's top, behind the upper lip.
+    /// The upper teeth's gum, behind the upper lip.
     Gum = 4,
-    /// The teeth's biting edge.
+    /// The upper teeth's biting edge.
     Edge = 5,
+    /// The lips' inside at the cut: lip-coloured, lit.
+    Lip = 6,
+    /// The lower teeth's biting edge.
+    LowerEdge = 7,
+    /// The lower teeth's gum, behind the lower lip.
+    LowerGum = 8,
 }
 
 /// The texture coordinate index that marks a tongue corner until [`texture`] places it.
@@ -1113,40 +1164,24 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth, eyeballs: &eyes::Eyeballs) -
     let ow = TEXTURE_WIDTH;
     let oh = (ch * f64::from(ow) / cw).round() as u32;
     let resized = image::imageops::resize(&crop, ow, oh, image::imageops::FilterType::Lanczos3);
-    let total_h = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS + eyes::EYE_ROWS;
+    let total_h = oh + STRIP_ROWS + TEETH_ROWS + LOWER_TEETH_ROWS + TONGUE_ROWS + eyes::EYE_ROWS;
     let mut out = image::RgbImage::new(ow, total_h);
     image::imageops::replace(&mut out, &resized, 0, 0);
-    // The strip: dark red at its top (lips' inside) to near black at its bottom (the throat).
-    for y in 0..STRIP_ROWS {
-        let f = f64::from(y) / f64::from(STRIP_ROWS - 1);
-        let rgb = [(70.0 - 58.0 * f) as u8, (28.0 - 24.0 * f) as u8, (30.0 - 25.0 * f) as u8];
-        for x in 0..ow {
-            out.put_pixel(x, oh + y, image::Rgb(rgb));
-        }
-    }
-    // The teeth's rows: off-white in the mouth's shade, darker towards the top (behind the lip), with gaps between
-    // teeth every 0.14 of the strip's width either side of its middle (about 0.75 cm on this mouth).
-    for y in 0..TEETH_ROWS {
-        let f = f64::from(y) / f64::from(TEETH_ROWS - 1);
-        for x in 0..ow {
-            let u = (f64::from(x) + 0.5) / f64::from(ow);
-            let phase = ((u - 0.5) / 0.14).abs().fract();
-            let gap = phase.min(1.0 - phase) < 0.06;
-            let shade = if gap { 0.4 } else { 0.6 + 0.22 * f };
-            let rgb = [(222.0 * shade) as u8, (212.0 * shade) as u8, (190.0 * shade) as u8];
-            out.put_pixel(x, oh + STRIP_ROWS + y, image::Rgb(rgb));
-        }
-    }
+    // The cut's length along the lips, cm: the teeth are painted to their real widths along it.
+    let cut_length: f64 = mouth.path.windows(2).map(|e| w.pos[e[0] as usize].distance(w.pos[e[1] as usize])).sum();
+    paint_cavity(&mut out, oh);
+    paint_teeth(&mut out, oh + STRIP_ROWS, TEETH_ROWS, &UPPER_TEETH, cut_length, 1.0);
+    paint_teeth(&mut out, oh + STRIP_ROWS + TEETH_ROWS, LOWER_TEETH_ROWS, &LOWER_TEETH, cut_length, 0.82);
     // The tongue's rows: pink, a little darker towards the bottom (the back of the tongue).
     for y in 0..TONGUE_ROWS {
         let f = f64::from(y) / f64::from(TONGUE_ROWS - 1);
         let rgb = [(168.0 - 50.0 * f) as u8, (84.0 - 30.0 * f) as u8, (88.0 - 30.0 * f) as u8];
         for x in 0..ow {
-            out.put_pixel(x, oh + STRIP_ROWS + TEETH_ROWS + y, image::Rgb(rgb));
+            out.put_pixel(x, oh + STRIP_ROWS + TEETH_ROWS + LOWER_TEETH_ROWS + y, image::Rgb(rgb));
         }
     }
     // The eyeballs' rows: the painted tile (`eyes::paint`).
-    let eye_top = oh + STRIP_ROWS + TEETH_ROWS + TONGUE_ROWS;
+    let eye_top = oh + STRIP_ROWS + TEETH_ROWS + LOWER_TEETH_ROWS + TONGUE_ROWS;
     eyes::paint(&mut out, eye_top, eyeballs.iris_rgb);
     let th = f64::from(total_h);
     for uv in &mut w.uv {
@@ -1165,18 +1200,22 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth, eyeballs: &eyes::Eyeballs) -
     }
     column.insert(mouth.path[0], 0);
     column.insert(mouth.path[n - 1], n - 1);
-    let dark = |depth: f64| f64::from(oh) + 4.0 + depth * f64::from(STRIP_ROWS - 8);
+    let dark = |depth: f64| f64::from(oh) + 1.0 + depth * f64::from(STRIP_ROWS - 2);
     let teeth_top = f64::from(oh + STRIP_ROWS);
+    let lower_top = teeth_top + f64::from(TEETH_ROWS);
     let mut cav_uv: BTreeMap<(u32, u32), u32> = BTreeMap::new();
     for t in &mut w.tris {
         for c in t.iter_mut().filter(|c| c.1 >= CAVITY_MARK && c.1 < TONGUE_UV) {
             let k = column[&c.0];
             let row = match c.1 - CAVITY_MARK {
-                1 => dark(0.3),
-                2 => dark(0.45),
-                3 => dark(0.8),
-                4 => teeth_top + 3.0,
-                _ => teeth_top + f64::from(TEETH_ROWS) - 4.0,
+                1 => dark(CAVITY_DEPTHS[1]),
+                2 => dark(CAVITY_DEPTHS[2]),
+                3 => dark(CAVITY_DEPTHS[3]),
+                4 => teeth_top + 0.5,
+                5 => teeth_top + f64::from(TEETH_ROWS) - 0.5,
+                6 => dark(CAVITY_DEPTHS[0]),
+                7 => lower_top + 0.5,
+                _ => lower_top + f64::from(LOWER_TEETH_ROWS) - 0.5,
             };
             let u = (0.05 + 0.9 * k as f64 / (n - 1) as f64).clamp(0.0, 1.0);
             let next = w.uv.len() as u32;
@@ -1195,8 +1234,9 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth, eyeballs: &eyes::Eyeballs) -
             let k = mouth.tongue.iter().position(|&q| q == c.0).expect("a tongue position");
             let (i, j) = (k % (cols + 1), k / (cols + 1));
             let u = 0.1 + 0.8 * i as f64 / cols as f64;
-            let row =
-                f64::from(oh + STRIP_ROWS + TEETH_ROWS) + 4.0 + f64::from(TONGUE_ROWS - 8) * j as f64 / rows as f64;
+            let row = f64::from(oh + STRIP_ROWS + TEETH_ROWS + LOWER_TEETH_ROWS)
+                + 4.0
+                + f64::from(TONGUE_ROWS - 8) * j as f64 / rows as f64;
             let next = w.uv.len() as u32;
             let idx = *tongue_uv.entry(c.0).or_insert(next);
             if idx == next {
@@ -1209,6 +1249,111 @@ fn texture(w: &mut Work, jpg: &[u8], mouth: &Mouth, eyeballs: &eyes::Eyeballs) -
     let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY);
     out.write_with_encoder(enc).expect("the texture encodes");
     bytes
+}
+
+/// Linear interpolation through `stops` (position, colour), positions increasing, clamped at the ends.
+fn ramp(stops: &[(f64, [f64; 3])], t: f64) -> [f64; 3] {
+    let (first, last) = (stops[0], stops[stops.len() - 1]);
+    if t <= first.0 {
+        return first.1;
+    }
+    for s in stops.windows(2) {
+        let ((a, ca), (b, cb)) = (s[0], s[1]);
+        if t <= b {
+            let f = (t - a) / (b - a);
+            return [0, 1, 2].map(|k| ca[k] + (cb[k] - ca[k]) * f);
+        }
+    }
+    last.1
+}
+
+fn rgb8(c: [f64; 3]) -> image::Rgb<u8> {
+    image::Rgb(c.map(|v| v.round().clamp(0.0, 255.0) as u8))
+}
+
+/// The mouth's share of light at `u` along the strips (the cut's ends at 0.05 and 0.95): 1 in the
+/// middle, falling to about a third at the corners, where the cheeks shade the inside of the mouth.
+fn mouth_light(u: f64) -> f64 {
+    let e = (((u - 0.5) / 0.45) * ((u - 0.5) / 0.45)).min(1.0);
+    1.0 - 0.65 * e * e
+}
+
+/// The cavity strip, rows `top .. top + STRIP_ROWS`, painted (not photographed): down the strip the
+/// depth into the mouth, from the lips' moist inside (pink-red) through the fold behind the teeth to
+/// the throat (near black); along it darker toward the corners ([`mouth_light`]).
+fn paint_cavity(out: &mut image::RgbImage, top: u32) {
+    let stops = [
+        (CAVITY_DEPTHS[0], [128.0, 52.0, 57.0]),
+        (CAVITY_DEPTHS[1], [96.0, 36.0, 40.0]),
+        (CAVITY_DEPTHS[2], [40.0, 13.0, 15.0]),
+        (CAVITY_DEPTHS[3], [9.0, 3.0, 4.0]),
+    ];
+    let width = out.width();
+    for y in 0..STRIP_ROWS {
+        let c = ramp(&stops, f64::from(y) / f64::from(STRIP_ROWS - 1));
+        for x in 0..width {
+            let l = mouth_light((f64::from(x) + 0.5) / f64::from(width));
+            out.put_pixel(x, top + y, rgb8(c.map(|v| v * l)));
+        }
+    }
+}
+
+/// A teeth strip, rows `top .. top + rows`, painted (not photographed): the gum at the top, the
+/// biting edge at the bottom (the lower teeth's strip is read upside down). Along the strip, teeth of
+/// `widths` (cm, from the middle outward, the cut being `cut_length` cm from u = 0.05 to 0.95), each
+/// a rounded crown lit brightest down its middle, a scalloped gum line that dips between teeth, a
+/// thin shadow between neighbours, an edge that rounds off at the crown's corners and turns a little
+/// translucent; teeth further back darker, as in a real smile, and `light` over all of it.
+fn paint_teeth(out: &mut image::RgbImage, top: u32, rows: u32, widths: &[f64], cut_length: f64, light: f64) {
+    let width = out.width();
+    let depth_light = [1.0, 0.94, 0.84, 0.7, 0.58, 0.48];
+    let behind = [52.0, 26.0, 28.0];
+    for x in 0..width {
+        let u = (f64::from(x) + 0.5) / f64::from(width);
+        let along = ((u - 0.5) / 0.9 * cut_length).abs();
+        // Which tooth, and how far across it (0 toward the middle of the mouth, 1 away).
+        let (mut start, mut tooth) = (0.0, None);
+        for (i, &w) in widths.iter().enumerate() {
+            if along < start + w {
+                tooth = Some((i, (along - start) / w));
+                break;
+            }
+            start += w;
+        }
+        let l = light * mouth_light(u);
+        for y in 0..rows {
+            let t = (f64::from(y) + 0.5) / f64::from(rows);
+            let c = match tooth {
+                None => behind,
+                Some((i, fx)) => {
+                    let q = 4.0 * fx * (1.0 - fx);
+                    let f = depth_light[i.min(depth_light.len() - 1)];
+                    let gum_line = 0.2 + 0.17 * (1.0 - q);
+                    let edge = 1.0 - 0.16 * (1.0 - q) * (1.0 - q);
+                    let side = fx.min(1.0 - fx);
+                    if t < gum_line {
+                        let g = ramp(&[(0.0, [150.0, 68.0, 76.0]), (gum_line, [200.0, 106.0, 112.0])], t);
+                        g.map(|v| v * f)
+                    } else if t > edge || side < 0.035 {
+                        behind.map(|v| v * f)
+                    } else {
+                        let enamel = ramp(
+                            &[
+                                (gum_line, [214.0, 196.0, 168.0]),
+                                (gum_line + 0.12, [238.0, 232.0, 214.0]),
+                                (0.86, [240.0, 236.0, 222.0]),
+                                (1.0, [196.0, 200.0, 206.0]),
+                            ],
+                            t,
+                        );
+                        let shade = (0.68 + 0.32 * q.sqrt()) * (0.7 + 0.3 * ((side - 0.035) / 0.06).min(1.0));
+                        enamel.map(|v| v * shade * f)
+                    }
+                }
+            };
+            out.put_pixel(x, top + y, rgb8(c.map(|v| v * l)));
+        }
+    }
 }
 
 /// The OBJ: positions in cm to 0.001, texture coordinates to 1e-5, triangles.

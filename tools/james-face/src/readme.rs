@@ -5,7 +5,8 @@ use peri_engine::model::Mesh;
 
 use crate::eyes::{EYE_ROWS, EYEBALL_RADIUS, IRIS_PER_RADIUS, PUSH_BEHIND, SEGMENTS, SKIN_MARGIN, TYPICAL_EYE_WIDTH};
 use crate::{
-    Built, COLLAR_ABOVE_CHIN, IRIS_BRIGHTNESS, JAW_SIDE_SLOPE, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS, TRIM_BELOW_CHIN,
+    Built, COLLAR_ABOVE_CHIN, IRIS_BRIGHTNESS, JAW_SIDE_SLOPE, LOWER_GUM, NOT_ANIMATED, REGION_FAPS, SKIN_FAPS,
+    TEETH_BEHIND_SKIN, TRIM_BELOW_CHIN, UPPER_GUM,
 };
 
 fn f(x: f32) -> String {
@@ -40,11 +41,12 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
         b.scan_triangles
     );
     s += &format!(
-        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, then a {}-row dark strip for the mouth cavity, a {}-row one for the upper teeth and a {}-row pink one for the tongue below it |\n",
+        "| `texture.jpg` | {} × {}: the scan's photo texture cropped to what the mesh uses, resized, then a {}-row painted strip for the mouth cavity, a {}-row one for the upper teeth, a {}-row one for the lower teeth and a {}-row pink one for the tongue below it |\n",
         b.texture_size.0,
         b.texture_size.1,
         crate::STRIP_ROWS,
         crate::TEETH_ROWS,
+        crate::LOWER_TEETH_ROWS,
         crate::TONGUE_ROWS
     );
     s += "| `face.json` | the manifest: feature points, regions, rig, `animates` |\n";
@@ -77,16 +79,30 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
          paths) from the outer lip corner 48 through the positions nearest the midpoints of the inner-lip pairs \
          61/67, 62/66, 63/65 to the corner 54: {} positions. Every one but the two corners is duplicated; triangles \
          whose centroid lies below the cut's polyline take the lower copy. Behind the cut lies a cavity: for every \
-         interior cut position: upper teeth 0.3 cm behind the upper lip, from 0.1 cm above the cut to 0.3 cm \
-         below it (hidden by the lower lip while the mouth is closed), joined to the lip's edge by a dark strip; \
-         lower teeth 0.4 cm behind the cut, from just under it to 0.4 cm down, behind the upper teeth's edge \
-         and joined to the lower lip's edge the same way (teeth off-white with gaps about 0.75 cm apart, from \
-         the teeth strip; the dark strips keep the teeth their height when lip FAPs pull the lips away); then \
-         an upper, a back and a lower row, up to 1.8 cm deep in the middle and 0.7 cm above \
-         and below, closed at the corners by fans, textured by the dark strip under the photo, and two-sided (every \
-         triangle also with the opposite winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper teeth, upper \
-         and back rows stay with the head; the lower teeth and the lower row turn with the jaw.\n\n",
-        b.mouth.path.len()
+         interior cut position, upper teeth hanging behind the upper lip from {UPPER_GUM} cm above the cut \
+         (their gum line: a real upper incisor's crown is about 1 cm tall, so a lip that a broad smile raises \
+         uncovers tooth, not a dark gap) to 0.2 cm below it (hidden by the lower lip while the mouth is closed); \
+         lower teeth from just under the cut to {LOWER_GUM} cm down, just behind the upper teeth's edge; both \
+         on a dental arch (0.3 cm behind the cut in the middle, 0.75 cm at the corners) and at least \
+         {TEETH_BEHIND_SKIN} cm behind the skin in front of them, their height tapering only near the corners. \
+         Each lip's edge is joined to its teeth's gum by a strip (the lip's inside), so the teeth keep their \
+         height when lip FAPs pull the lips away; then an upper, a back and a lower row, up to 1.8 cm deep in \
+         the middle, closed at the corners by fans, and two-sided (every triangle also with the opposite \
+         winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper teeth, upper \
+         and back rows stay with the head; the lower teeth and the lower row turn with the jaw. The lip \
+         corners' FAPs (6, 7, 12, 13, 53, 54, 59, 60) are confined to region `corners` (the skin, the lips \
+         and the cavity's rows), so a smile never drags the teeth.\n\n\
+         **Painted mouth (synthetic part).** The inside of the mouth is painted by the program, not \
+         photographed: the cavity strip runs from the lips' moist inside (pink-red) through the fold behind \
+         the teeth to the throat (near black), darker toward the corners, where the cheeks shade the mouth; \
+         the teeth strips hold individual teeth at real widths along the cut (from the middle: central and \
+         lateral incisor, canine, two premolars, a molar; upper {:?} cm, lower {:?} cm as seen from the front), \
+         each a rounded crown lit down its middle, with a scalloped pink gum line that dips between teeth, a \
+         thin shadow between neighbours, an edge rounded at the crown's corners and a little translucent, \
+         the back teeth darker (the lower row darker still, in the upper's shadow).\n\n",
+        b.mouth.path.len(),
+        crate::UPPER_TEETH,
+        crate::LOWER_TEETH
     );
     s += &format!(
         "**Tongue.** A grid of {} × {} positions (`rig.tongue`, region `tongue` for FAP43–46, all in the jaw), \

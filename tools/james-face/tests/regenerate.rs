@@ -194,3 +194,51 @@ fn the_eyeballs_turn_about_their_centres_and_nothing_else_moves_them() {
         }
     }
 }
+
+/// A broad smile moves only region `corners` (never the teeth or the tongue); the painted teeth
+/// strip shows bright crowns with dark gaps between them.
+#[test]
+fn a_smile_leaves_the_teeth_and_the_teeth_are_painted() {
+    let face = Face::load_dir(committed()).expect("the committed face loads");
+    let basis = face.basis().expect("a basis");
+    let rest = face.model.mesh.positions.clone();
+    let mut f = FapFrame::default();
+    for n in [6, 7, 12, 13, 53, 54, 59, 60] {
+        f.set(n, 400);
+    }
+    let mut out = Vec::new();
+    basis.deform(&rest, &f, &mut out);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(committed().join("face.json")).unwrap()).unwrap();
+    let corners = manifest["regions"].as_array().unwrap().iter().find(|r| r["name"] == "corners").expect("corners");
+    let allowed: std::collections::BTreeSet<u64> =
+        corners["vertices"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    for (i, (a, b)) in rest.iter().zip(&out).enumerate() {
+        assert!(a == b || allowed.contains(&(i as u64)), "position {i} outside `corners` moved with the corners");
+    }
+    // The upper teeth strip's middle row: crowns (bright) and the gaps between them (dark).
+    let tex = image::open(committed().join("texture.jpg")).expect("the texture").into_rgb8();
+    let below = james_face::STRIP_ROWS
+        + james_face::TEETH_ROWS
+        + james_face::LOWER_TEETH_ROWS
+        + james_face::TONGUE_ROWS
+        + james_face::eyes::EYE_ROWS;
+    let y = tex.height() - below + james_face::STRIP_ROWS + james_face::TEETH_ROWS * 2 / 3;
+    let luma: Vec<f32> = (0..tex.width())
+        .map(|x| {
+            let p = tex.get_pixel(x, y).0;
+            0.3 * f32::from(p[0]) + 0.59 * f32::from(p[1]) + 0.11 * f32::from(p[2])
+        })
+        .collect();
+    let mid = tex.width() as usize / 2;
+    let front = &luma[mid - 300..mid + 300];
+    let bright = front.iter().filter(|&&l| l > 180.0).count();
+    let mut gaps = 0;
+    for w in front.windows(2) {
+        if w[0] > 150.0 && w[1] <= 150.0 {
+            gaps += 1;
+        }
+    }
+    assert!(bright > 150, "{bright} bright crown pixels across the front teeth");
+    assert!(gaps >= 5, "{gaps} gaps between the front teeth");
+}
