@@ -330,8 +330,10 @@ export class FaceRenderer {
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
     gl.texImage2D(gl.TEXTURE_2D, 0, gl.SRGB8_ALPHA8, gl.RGBA, gl.UNSIGNED_BYTE, texture);
-    gl.generateMipmap(gl.TEXTURE_2D);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+    // Bilinear from the full-size texture, as the engine samples it, and no mipmaps: a face's
+    // texture packs thin painted strips (the mouth's cavity, teeth and tongue, the eyeballs' tile)
+    // under the photo, and a stretched cavity triangle would pick a level where they run together.
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
@@ -396,6 +398,11 @@ export class FaceRenderer {
     gl.clearColor(40 / 255, 44 / 255, 52 / 255, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     gl.enable(gl.DEPTH_TEST);
+    // Back faces are not drawn, as in the engine's renderer: a face's two-sided parts (the mouth's
+    // cavity) and the folds lip FAPs make rely on it.
+    gl.enable(gl.CULL_FACE);
+    gl.cullFace(gl.BACK);
+    gl.frontFace(gl.CCW);
     gl.useProgram(this.context.program);
     gl.bindVertexArray(this.vao);
     gl.activeTexture(gl.TEXTURE0);
