@@ -381,9 +381,10 @@ export class FaceRenderer {
 
   /**
    * Draws with `exponents` (periExponents' [a_front, a_side] per PERI). With `split`, the left
-   * half without PERIs and the right half with them.
+   * half without PERIs and the right half with them; with `fence`, a fence after it, flushed,
+   * for `drawFinished()`.
    */
-  draw(exponents, { peris: periOn = true, split = false } = {}) {
+  draw(exponents, { peris: periOn = true, split = false, fence = false } = {}) {
     // While the context is lost the canvas keeps its last image.
     if (!this.usable()) return;
     const gl = this.gl;
@@ -435,12 +436,16 @@ export class FaceRenderer {
     this.target.drawImage(drawn, 0, 0);
     this.context.last = this;
     if (this.fenceSync) gl.deleteSync(this.fenceSync);
-    this.fenceSync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
-    gl.flush();
+    this.fenceSync = null;
+    if (fence) {
+      this.fenceSync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+      gl.flush();
+    }
   }
 
   /**
-   * Whether the GPU has finished this face's last `draw()` (true where the context cannot tell):
+   * Whether the GPU has finished this face's last `draw()` made with `fence` (true where the
+   * context cannot tell, or the draw asked for no fence):
    * a page that draws often (the studio's camera) waits for it rather than queue more work on a
    * slow renderer. WebGL updates the answer between tasks, so ask it in the next frame.
    */

@@ -488,7 +488,9 @@ function drawOwn() {
   const animated = animatedPart(state.frame, state.model.animated);
   deform(state.model.basis, state.model.mesh.rest, animated, state.positions);
   state.renderer.setPositions(state.positions);
-  state.renderer.draw(periExponents(state.model.peris, animated), { peris: state.view.peris });
+  // With the camera on, the next draw waits for this one to be done on the GPU (ownDrawAllowed).
+  state.renderer.draw(periExponents(state.model.peris, animated),
+    { peris: state.view.peris, fence: !!state.cam });
 }
 
 // A restored WebGL2 context has nothing drawn: the studio's face and the others draw again.
