@@ -439,6 +439,15 @@ async fn the_model_assets_are_served_in_binary() {
     let animates: Vec<u8> = face.animates.iter().filter(|&n| n >= 3).collect();
     assert_eq!(list[0]["animates"], serde_json::json!(animates), "the FAPs the face animates");
     assert_eq!(list[0]["assets"]["basis"], "/api/models/default/basis");
+    // The engine's camera, so that a browser frames the face as `facecast render` does.
+    let camera = peri_engine::Player::framing(&face);
+    let sent = &list[0]["camera"];
+    let close = |v: &serde_json::Value, x: f32| (v.as_f64().unwrap() as f32 - x).abs() < 1e-5;
+    for (k, c) in camera.target.to_array().into_iter().enumerate() {
+        assert!(close(&sent["centre"][k], c), "centre {k}: {sent}");
+    }
+    assert!(close(&sent["distance"], camera.eye.distance(camera.target)), "{sent}");
+    assert!(close(&sent["fov"], camera.fov_y), "{sent}");
     let (status, basis) = get_bytes(&server.url, "/api/models/default/basis").await;
     assert_eq!(status, 200);
     assert_eq!(peri_engine::DeformationBasis::from_bytes(&basis).unwrap(), face.basis().unwrap());

@@ -79,10 +79,15 @@ async function fetchOk(url) {
 const bytesOf = async (url) => new Uint8Array(await (await fetchOk(url)).arrayBuffer());
 
 /**
- * The camera's aim, as the engine's Player::framing does it for the face's feature points: the
- * box of the positions the FAPs move (the face itself), grown by half, with room above.
+ * The camera's aim: the summary's `camera` (the engine's Player::framing, from the face's feature
+ * points) where the server sends one; otherwise (a server without it) an estimate: the box of the
+ * positions the FAPs move, grown by half, with room above, which sits lower and further than the
+ * engine's.
  */
-export function framing(rest, basis) {
+export function framing(rest, basis, camera = undefined) {
+  if (camera && camera.centre?.length === 3 && camera.distance > 0 && camera.fov > 0) {
+    return { centre: [...camera.centre], distance: camera.distance, fov: camera.fov };
+  }
   const lo = [Infinity, Infinity, Infinity];
   const hi = [-Infinity, -Infinity, -Infinity];
   const take = (i) => {
@@ -135,7 +140,7 @@ export async function fetchModel(name, base = "") {
   );
   const animated = new Uint8Array(69);
   (summary.animates ?? Array.from({ length: 66 }, (_, k) => k + 3)).forEach((n) => (animated[n] = 1));
-  return { name, summary, mesh, basis, texture, peris, animated, framing: framing(mesh.rest, basis) };
+  return { name, summary, mesh, basis, texture, peris, animated, framing: framing(mesh.rest, basis, summary.camera) };
 }
 
 /**

@@ -105,8 +105,23 @@ pub struct ModelSummary {
     pub animates: Vec<u8>,
     /// The PERIs, in library order.
     pub peris: Vec<PeriSummary>,
+    /// The engine's camera for this face (`Player::framing`), for viewers that draw it as the
+    /// server's renderers and `facecast render` do.
+    pub camera: CameraSummary,
     /// Where each asset is.
     pub assets: BTreeMap<&'static str, String>,
+}
+
+/// The camera a face is framed with: it looks along −z at `centre` from `distance` away, with a
+/// vertical field of view of `fov` radians.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct CameraSummary {
+    /// The point looked at, model units.
+    pub centre: [f32; 3],
+    /// From the eye to `centre`, model units.
+    pub distance: f32,
+    /// Vertical field of view, radians.
+    pub fov: f32,
 }
 
 /// Why an asset could not be made.
@@ -196,6 +211,10 @@ impl ModelAssets {
                     }
                 })
                 .collect(),
+            camera: {
+                let c = peri_engine::Player::framing(face);
+                CameraSummary { centre: c.target.to_array(), distance: c.eye.distance(c.target), fov: c.fov_y }
+            },
             assets,
         })
     }
