@@ -13,7 +13,7 @@
 
 import { writeFileSync, mkdirSync } from "node:fs";
 import { join } from "node:path";
-import { launch, openPage, waitForViewer } from "./cdp.mjs";
+import { drive, openPage, waitForViewer } from "./cdp.mjs";
 import { fakeCameraFlags, openCalibratedStudio } from "./camera-studio.mjs";
 
 const [chromium, url, room, token, out, clip, seconds = "15"] = process.argv.slice(2);
@@ -70,10 +70,7 @@ async function sideBySide(page, left, right) {
   return Buffer.from(data, "base64");
 }
 
-const result = {};
-const browser = await launch(chromium, flags);
-try {
-  const page = await openPage(browser, 1280, 900);
+await drive(chromium, 1280, 900, async (page, result, browser) => {
   await openCalibratedStudio(page, { url, room, token }, result);
   result.raw = await phase(page, false, "webcam-raw");
   result.smoothed = await phase(page, true, "webcam-smoothed");
@@ -107,10 +104,4 @@ try {
   await page.evaluate("facecastStudio.holdCamera(false)");
   writeFileSync(join(out, "webcam.png"), await sideBySide(viewer, studioShot, viewerShot));
   result.errors = await page.evaluate("facecastStudio.errors()");
-  result.console = page.console;
-} catch (e) {
-  result.failure = e.message;
-} finally {
-  await browser.close();
-}
-process.stdout.write(JSON.stringify(result) + "\n");
+}, flags);

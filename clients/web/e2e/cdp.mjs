@@ -146,16 +146,17 @@ export async function openPage(browser, width, height, { newWindow = false } = {
 
 /**
  * Runs a driver: launches `executable`, opens a page of `width` × `height`, and calls
- * `body(page, result)`, which fills `result`; then closes the browser and prints `result` as one
- * JSON line, with `failure` set if `body` threw (the Rust test reads that line). `result.console`
- * is the page's console. `extraFlags` go to Chromium after the usual ones.
+ * `body(page, result, browser)`, which fills `result` (and may open more pages of `browser`);
+ * then closes the browser and prints `result` as one JSON line, with `failure` set if `body`
+ * threw (the Rust test reads that line). `result.console` is the first page's console.
+ * `extraFlags` go to Chromium after the usual ones.
  */
 export async function drive(executable, width, height, body, extraFlags = []) {
   const result = {};
   const browser = await launch(executable, extraFlags);
   try {
     const page = await openPage(browser, width, height);
-    await body(page, result);
+    await body(page, result, browser);
     result.console = page.console;
   } catch (e) {
     result.failure = e.message;
