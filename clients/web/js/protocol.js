@@ -30,6 +30,7 @@ const CODES = [
   ["no_model", 404, 0], ["no_asset", 404, 0], ["no_participant", 404, 0],
   ["replay_off", 403, 0], ["bad_file", 400, 0], ["no_file", 404, 0], ["other_room", 403, 0],
   ["bad_recording", 400, 0], ["too_many_replays", 503, 0], ["internal", 500, 0],
+  ["cluster_unavailable", 503, 1013],
 ];
 
 /** Error code → `{http, close}` (`null` where it is not an HTTP error or closes no socket). */

@@ -85,13 +85,16 @@ pub enum ErrorCode {
     TooManyReplays,
     /// Something failed inside the server.
     Internal,
+    /// A clustered node cannot reach the cluster (NATS) to create, join or delete a room; try
+    /// again later.
+    ClusterUnavailable,
     /// A code this crate does not know, kept as it came.
     Other(String),
 }
 
 impl ErrorCode {
     /// Every code the server sends (all but [`ErrorCode::Other`]).
-    pub const ALL: [ErrorCode; 35] = [
+    pub const ALL: [ErrorCode; 36] = [
         ErrorCode::NoHello,
         ErrorCode::BadMessage,
         ErrorCode::BadToken,
@@ -127,6 +130,7 @@ impl ErrorCode {
         ErrorCode::BadRecording,
         ErrorCode::TooManyReplays,
         ErrorCode::Internal,
+        ErrorCode::ClusterUnavailable,
     ];
 
     /// Its name on the wire.
@@ -167,6 +171,7 @@ impl ErrorCode {
             ErrorCode::BadRecording => "bad_recording",
             ErrorCode::TooManyReplays => "too_many_replays",
             ErrorCode::Internal => "internal",
+            ErrorCode::ClusterUnavailable => "cluster_unavailable",
             ErrorCode::Other(code) => code,
         }
     }
@@ -187,7 +192,7 @@ impl ErrorCode {
             ErrorCode::RoomExists | ErrorCode::NameTaken => 409,
             ErrorCode::Internal => 500,
             ErrorCode::TooManyRooms | ErrorCode::TooManyReplays | ErrorCode::RoomFull => 503,
-            ErrorCode::RoomExhausted => 503,
+            ErrorCode::RoomExhausted | ErrorCode::ClusterUnavailable => 503,
             _ => return None,
         })
     }
@@ -205,7 +210,7 @@ impl ErrorCode {
             | ErrorCode::WrongRole
             | ErrorCode::NameTaken
             | ErrorCode::RoomExhausted => CLOSE_POLICY,
-            ErrorCode::RoomFull | ErrorCode::RenderLimit => CLOSE_TRY_AGAIN_LATER,
+            ErrorCode::RoomFull | ErrorCode::RenderLimit | ErrorCode::ClusterUnavailable => CLOSE_TRY_AGAIN_LATER,
             ErrorCode::NoRoom => CLOSE_GOING_AWAY,
             ErrorCode::TooBig => CLOSE_TOO_BIG,
             _ => return None,

@@ -54,6 +54,54 @@ impl Token {
     }
 }
 
+/// What a room keeps of a token: its SHA-256, never the secret (a cluster shares rooms through
+/// NATS, where no secret should sit). Tokens are 128 random bits, so an unsalted hash is enough.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct TokenHash([u8; 32]);
+
+impl fmt::Debug for TokenHash {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("TokenHash(…)")
+    }
+}
+
+impl TokenHash {
+    /// The hash of `secret`.
+    pub fn of(secret: &str) -> TokenHash {
+        use sha2::Digest;
+        TokenHash(sha2::Sha256::digest(secret.as_bytes()).into())
+    }
+
+    /// Whether `offered` hashes to this. Constant time in where the hashes differ.
+    pub fn matches(&self, offered: &str) -> bool {
+        bool::from(TokenHash::of(offered).0.ct_eq(&self.0))
+    }
+
+    /// As 64 lowercase hex digits (the cluster's room records).
+    pub fn to_hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// From 64 hex digits; `None` for anything else.
+    pub fn from_hex(hex: &str) -> Option<TokenHash> {
+        if hex.len() != 64 || !hex.is_ascii() {
+            return None;
+        }
+        let mut out = [0u8; 32];
+        for (i, byte) in out.iter_mut().enumerate() {
+            *byte = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).ok()?;
+        }
+        Some(TokenHash(out))
+    }
+}
+
+impl Token {
+    /// What a room keeps of it.
+    pub fn hash(&self) -> TokenHash {
+        TokenHash::of(&self.0)
+    }
+}
+
 /// Which browser origins may open WebSockets.
 #[derive(Clone, Debug, Default)]
 pub struct OriginPolicy {
@@ -91,6 +139,21 @@ impl OriginPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn token_hashes_match_their_token_and_round_trip_as_hex() {
+        let t = Token::random().unwrap();
+        let h = t.hash();
+        assert!(h.matches(t.expose()));
+        assert!(!h.matches(&t.expose()[1..]));
+        assert!(!h.matches(""));
+        assert_eq!(TokenHash::from_hex(&h.to_hex()), Some(h));
+        // The SHA-256 of "abc" (FIPS 180-2's example).
+        let abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        assert_eq!(TokenHash::of("abc").to_hex(), abc);
+        assert_eq!(TokenHash::from_hex(&abc[1..]), None);
+        assert_eq!(TokenHash::from_hex(&abc.replace('b', "g")), None);
+    }
 
     #[test]
     fn tokens_match_only_themselves() {

@@ -25,7 +25,7 @@ use fap_codec::wire::{WireEncodeError, WireEncoder, WireOptions};
 use fap_codec::{FapFrame, FrameRate};
 use tokio::sync::watch;
 
-use crate::auth::Token;
+use crate::auth::TokenHash;
 use crate::config::Limits;
 use crate::metrics::{self, Metrics};
 use crate::receiver::{Pushed, ReceiverQueue};
@@ -227,8 +227,8 @@ impl RoomState {
 #[derive(Debug)]
 pub struct Room {
     name: String,
-    join_token: Token,
-    view_token: Option<Token>,
+    join_token: TokenHash,
+    view_token: Option<TokenHash>,
     limits: Arc<Limits>,
     metrics: Arc<Metrics>,
     state: Mutex<RoomState>,
@@ -258,8 +258,8 @@ impl Room {
     /// A room. `view_token` makes it private: viewers must present it.
     pub fn new(
         name: String,
-        join_token: Token,
-        view_token: Option<Token>,
+        join_token: TokenHash,
+        view_token: Option<TokenHash>,
         limits: Arc<Limits>,
         metrics: Arc<Metrics>,
     ) -> Self {
@@ -692,7 +692,7 @@ mod tests {
 
     fn room_with_queues(receiver_queue_packets: usize) -> Arc<Room> {
         let limits = Limits { receiver_queue_packets, key_refresh_min_interval_ms: 0, ..Limits::default() };
-        Arc::new(Room::new("r".into(), Token::from_secret("j"), None, Arc::new(limits), Arc::default()))
+        Arc::new(Room::new("r".into(), TokenHash::of("j"), None, Arc::new(limits), Arc::default()))
     }
 
     fn room() -> Arc<Room> {

@@ -105,7 +105,7 @@ impl Rooms {
             return Err(CreateError::TooMany(self.limits.max_rooms));
         }
         let room =
-            Room::new(name.to_owned(), token.clone(), view_token.clone(), self.limits.clone(), self.metrics.clone());
+            Room::new(name.to_owned(), token.hash(), view_token.as_ref().map(Token::hash), self.limits.clone(), self.metrics.clone());
         let room = Arc::new(if expires { room.expiring() } else { room });
         rooms.insert(name.to_owned(), room.clone());
         Ok(CreatedRoom { room, token, view_token })

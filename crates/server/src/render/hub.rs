@@ -435,7 +435,6 @@ mod tests {
     use fap_codec::{FapFrame, FrameRate};
 
     use super::*;
-    use crate::auth::Token;
     use crate::receiver::Outgoing;
     use facecast_protocol::{DataFrame, ImageFormat, ViewMode, parse_data_frame};
 
@@ -461,7 +460,7 @@ mod tests {
         let limits = Arc::new(Limits { render_queue_images: 4, max_render_fps: 1000, ..Limits::default() });
         let metrics = Arc::new(Metrics::default());
         let hub = Arc::new(RenderHub::new(Faces::single("default", face()), limits.clone(), metrics.clone()));
-        let room = Arc::new(Room::new("r".into(), Token::from_secret("j"), None, limits, metrics.clone()));
+        let room = Arc::new(Room::new("r".into(), crate::auth::TokenHash::of("j"), None, limits, metrics.clone()));
         let ada = room.join_participant("ada", "default").unwrap();
         let viewer = room.join_viewer(ViewMode::Frame).unwrap();
         let settings =
