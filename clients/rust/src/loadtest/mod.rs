@@ -12,6 +12,7 @@
 //!
 //! - this file: what to run, the report, the errors, and the target check;
 //! - `setup`: the rooms made (and deleted after), every socket connected within [`SETUP_LIMIT`];
+//! - `spread`: which URL each socket connects to, when there are several;
 //! - `run`: the publishers' and receivers' tasks, and the report made from their tallies;
 //! - `delivery`: what the receivers share, and each one's accounting of what came;
 //! - `lean`: the lean socket the tasks read themselves (the client's connect and refusal code);
@@ -22,6 +23,7 @@ mod lean;
 mod run;
 mod script;
 mod setup;
+mod spread;
 
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicU64};
@@ -33,6 +35,7 @@ use serde::Serialize;
 use crate::{ClientError, ServerUrl};
 
 pub use run::run;
+pub use spread::{Nodes, Spread, SpreadError};
 
 /// How long connecting every socket may take.
 pub const SETUP_LIMIT: Duration = Duration::from_secs(120);
