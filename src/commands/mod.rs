@@ -40,8 +40,9 @@ enum Command {
     Send(server::send::SendArgs),
     /// Watch a room and collect one participant's stream (as a .fap, .fba or .fcs file).
     View(server::view::ViewArgs),
-    /// Load-test a server: rooms of participants publishing a file and viewers, measuring
-    /// latency, delivered vs expected frames and bytes per viewer (loopback only by default).
+    /// Load-test a server, or a cluster's nodes: rooms of participants publishing a file and
+    /// viewers, measuring latency, delivered vs expected frames and bytes per viewer (loopback
+    /// only by default).
     Loadtest(server::loadtest::LoadtestArgs),
     /// Publish a face tracker's UDP stream to a room: Live Link Face (iPhone) or a VMC sender.
     #[command(subcommand)]

@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use facecast_client::loadtest::{self, LoadtestOptions, LoadtestProgress};
+use facecast_client::loadtest::{self, LoadtestOptions, LoadtestProgress, Spread};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::commands::fap::load;
@@ -18,9 +18,20 @@ use crate::out::outln;
 /// `facecast loadtest` arguments.
 #[derive(Debug, Args)]
 pub struct LoadtestArgs {
-    /// The server, as http://HOST:PORT (loopback only unless --allow-remote).
-    #[arg(long)]
-    url: String,
+    /// The server, as http://HOST:PORT (loopback only unless --allow-remote). Give it once per node
+    /// to load a cluster (where a room made on one node exists on all): the rooms are made and
+    /// deleted through the first, and the participants and viewers spread over them by --spread.
+    #[arg(long, value_name = "URL", required = true)]
+    url: Vec<String>,
+    /// With several --url, which one each participant and viewer connects to. round-robin (the
+    /// default): in each room, participant i goes to URL (room + i) mod N and viewer j to
+    /// (room + participants + j) mod N, so that each meeting, and each room's viewers, spread over
+    /// every node. Or ROLE=NODES[,ROLE=NODES], ROLE participants or viewers, NODES all or URL
+    /// indices joined by + (0 is the first --url; round-robin over those the same way): e.g.
+    /// participants=0,viewers=1, or participants=0 (publishers on the first node, viewers over
+    /// all). A role not named is all.
+    #[arg(long, value_name = "SPREAD", default_value = "round-robin", value_parser = parse_spread)]
+    spread: Spread,
     /// Rooms to create.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     rooms: u32,
@@ -58,7 +69,9 @@ pub struct LoadtestArgs {
     #[arg(long, value_enum, default_value_t = DecodeArg::Headers)]
     decode: DecodeArg,
     /// Print the report as JSON (p50_ms, p95_ms, p99_ms, max_ms, delivered, expected, dropped,
-    /// kbps_per_viewer, errors). Exit 0 when nothing was dropped and nothing went wrong, 1 otherwise.
+    /// kbps_per_viewer, errors; with several --url also nodes, each URL's url, participants,
+    /// viewers, failed, delivered, expected, dropped, p50_ms, p95_ms, p99_ms, max_ms). Exit 0 when
+    /// nothing was dropped and nothing went wrong, 1 otherwise.
     #[arg(long)]
     json: bool,
     /// Allow a server that is not on this machine's loopback.
@@ -74,6 +87,10 @@ pub struct LoadtestArgs {
 enum DecodeArg {
     Headers,
     Frames,
+}
+
+fn parse_spread(text: &str) -> Result<Spread, String> {
+    text.parse().map_err(|e: loadtest::SpreadError| e.to_string())
 }
 
 fn parse_duration(text: &str) -> Result<Duration, String> {
@@ -97,12 +114,14 @@ fn parse_duration(text: &str) -> Result<Duration, String> {
 /// Runs the load test; exit 0 when it ran (the figures say how well), 1 when frames were
 /// dropped or errors happened.
 pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
+    args.spread.check(args.url.len()).map_err(|e| format!("--spread {e}"))?;
     let loaded = load::load(&args.publish)?;
     // Every socket is a file descriptor; the usual soft limit of 1024 would stop a test of a few
     // hundred viewers, so take the hard limit. Failing to is not fatal for a small test.
     let limit = loadtest::raise_open_file_limit();
     let options = LoadtestOptions {
-        url: args.url.clone(),
+        urls: args.url.clone(),
+        spread: args.spread.clone(),
         rooms: args.rooms as usize,
         viewers_per_room: args.viewers_per_room as usize,
         participants_per_room: args.participants_per_room as usize,
@@ -132,7 +151,11 @@ pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
     let result = runtime.block_on(loadtest::run(&options, progress.clone()));
     bar.finish_and_clear();
     drop(watcher);
-    let report = result.map_err(|e| format!("{}: {e}", args.url))?;
+    // With one URL its errors say which server; with several, each error names its URL.
+    let report = result.map_err(|e| match args.url.as_slice() {
+        [url] => format!("{url}: {e}"),
+        _ => e.to_string(),
+    })?;
     if args.json {
         let json = serde_json::to_string_pretty(&report).map_err(|e| format!("cannot write the report: {e}"))?;
         outln!("{json}");
@@ -146,6 +169,18 @@ pub fn run(args: LoadtestArgs) -> Result<ExitCode, String> {
         );
         outln!("delivered {} of {} frames ({} dropped)", report.delivered, report.expected, report.dropped);
         outln!("{:.2} kbit/s per viewer", report.kbps_per_viewer);
+        for (i, n) in report.nodes.iter().enumerate() {
+            outln!(
+                "url {i} {}: {} participants, {} viewers ({} failed); delivered {} of {}, p99 {:.2} ms",
+                n.url,
+                n.participants,
+                n.viewers,
+                n.failed,
+                n.delivered,
+                n.expected,
+                n.p99_ms
+            );
+        }
         for e in &report.errors {
             outln!("error: {e}");
         }
@@ -209,5 +244,27 @@ mod tests {
         assert_eq!(parse_duration("2"), Ok(Duration::from_secs(2)));
         assert!(parse_duration("-1s").is_err());
         assert!(parse_duration("soon").is_err());
+    }
+
+    #[test]
+    fn spread_arguments() {
+        use clap::Parser;
+        #[derive(Debug, Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: LoadtestArgs,
+        }
+        let base = ["facecast", "--publish", "f.fap", "--duration", "1s"];
+        let parse = |extra: &[&str]| Cli::try_parse_from(base.iter().chain(extra)).map(|c| c.args);
+        let one = parse(&["--url", "http://a:1"]).unwrap();
+        assert_eq!((one.url, one.spread), (vec!["http://a:1".to_owned()], Spread::default()));
+        let two =
+            parse(&["--url", "http://a:1", "--url", "http://b:2", "--spread", "participants=0,viewers=1"]).unwrap();
+        assert_eq!(two.url, ["http://a:1", "http://b:2"]);
+        assert_eq!(two.spread.to_string(), "participants=0,viewers=1");
+        let e = parse(&["--url", "http://a:1", "--spread", "viewers=x"]).unwrap_err().to_string();
+        assert!(e.contains("invalid value 'viewers=x' for '--spread <SPREAD>'"), "{e}");
+        assert!(e.contains("expected all or URL indices joined by +"), "{e}");
+        assert!(parse(&[]).unwrap_err().to_string().contains("--url <URL>"));
     }
 }

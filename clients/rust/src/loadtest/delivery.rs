@@ -84,6 +84,8 @@ pub(super) struct Tally {
     pub(super) expected: u64,
     pub(super) bytes: u64,
     pub(super) viewer: bool,
+    /// The URL index it connected to.
+    pub(super) node: usize,
 }
 
 pub(super) fn participant_name(index: usize) -> String {
@@ -117,8 +119,9 @@ impl<'a> Receipts<'a> {
         shared: &'a Shared,
         progress: &'a LoadtestProgress,
         viewer: bool,
+        node: usize,
     ) -> Self {
-        let tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer };
+        let tally = Tally { latency_us: new_histogram(), delivered: 0, expected: 0, bytes: 0, viewer, node };
         Receipts { who, room, shared, progress, names: HashMap::new(), tally }
     }
 

@@ -1,5 +1,5 @@
-//! `facecast loadtest`: many rooms, participants and viewers against one server, measuring every
-//! delivery's latency from publish to receipt on this process's clock.
+//! `facecast loadtest`: many rooms, participants and viewers against one server, or the nodes of a
+//! cluster, measuring every delivery's latency from publish to receipt on this process's clock.
 //!
 //! Both ends are ours, so no timestamp travels: each publisher notes the [`Instant`] at which it
 //! hands frame `n` to its socket (frames are numbered 0, 1, 2, … as the file loops), and a
@@ -45,8 +45,11 @@ pub const DRAIN_LIMIT: Duration = Duration::from_secs(5);
 /// What to run.
 #[derive(Clone, Debug)]
 pub struct LoadtestOptions {
-    /// The server.
-    pub url: String,
+    /// The server, or the nodes of a cluster (where a room made on one node exists on all): the
+    /// rooms are made and deleted through the first; the sockets go to them by `spread`.
+    pub urls: Vec<String>,
+    /// Which of `urls` each participant and viewer connects to.
+    pub spread: Spread,
     /// Rooms to create.
     pub rooms: usize,
     /// View-only watchers per room.
@@ -116,6 +119,37 @@ pub struct LoadtestReport {
     pub kbps_per_viewer: f64,
     /// What went wrong (each distinct message once, at most 100).
     pub errors: Vec<String>,
+    /// With several URLs, each one's share, in their order; with one, empty and not printed (the
+    /// report is then the totals above alone).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub nodes: Vec<NodeReport>,
+}
+
+/// One URL's share of a run with several: its sockets, and what its receivers got.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct NodeReport {
+    /// The URL.
+    pub url: String,
+    /// Participants sent to it.
+    pub participants: u64,
+    /// Viewers sent to it.
+    pub viewers: u64,
+    /// Of those, the sockets that did not join (their errors are in the report's).
+    pub failed: u64,
+    /// Frames its receivers got.
+    pub delivered: u64,
+    /// Frames its receivers should have got.
+    pub expected: u64,
+    /// `expected - delivered`.
+    pub dropped: u64,
+    /// Median latency of its receivers' deliveries, ms.
+    pub p50_ms: f64,
+    /// Their 95th percentile, ms.
+    pub p95_ms: f64,
+    /// Their 99th percentile, ms.
+    pub p99_ms: f64,
+    /// Their largest, ms.
+    pub max_ms: f64,
 }
 
 /// Why a load test could not run.
@@ -137,6 +171,8 @@ pub enum LoadtestError {
     },
     /// Nothing to do, or nothing to publish.
     Nothing(&'static str),
+    /// The spread names a URL index that was not given.
+    Spread(SpreadError),
     /// The file to publish does not encode.
     Encode(String),
     /// A room could not be created.
@@ -164,6 +200,7 @@ impl fmt::Display for LoadtestError {
                 write!(f, "{authority} is not a loopback address; load-testing another machine needs --allow-remote")
             }
             LoadtestError::Nothing(what) => write!(f, "nothing to test: {what}"),
+            LoadtestError::Spread(e) => write!(f, "--spread {e}"),
             LoadtestError::Encode(why) => write!(f, "the file to publish does not encode: {why}"),
             LoadtestError::CreateRoom { room, error } => write!(f, "cannot create room {room}: {error}"),
             LoadtestError::SetupTimedOut { connected, wanted } => write!(
@@ -181,6 +218,15 @@ impl std::error::Error for LoadtestError {}
 /// default soft limit of 1024 stops a test of a few hundred viewers). Returns the new limit.
 pub fn raise_open_file_limit() -> std::io::Result<u64> {
     rlimit::increase_nofile_limit(u64::MAX)
+}
+
+/// Refuses any of `urls` that is not on loopback unless `allow_remote` (and any that does not
+/// parse).
+pub async fn check_targets(urls: &[String], allow_remote: bool) -> Result<(), LoadtestError> {
+    for url in urls {
+        check_target(url, allow_remote).await?;
+    }
+    Ok(())
 }
 
 /// Refuses a server that is not on loopback unless `allow_remote`.
@@ -214,5 +260,19 @@ mod tests {
             "192.0.2.1:80 is not a loopback address; load-testing another machine needs --allow-remote"
         );
         assert!(check_target("http://192.0.2.1:80", true).await.is_ok());
+    }
+
+    #[tokio::test]
+    async fn every_url_is_checked() {
+        let urls = |list: &[&str]| list.iter().map(|u| u.to_string()).collect::<Vec<_>>();
+        assert!(check_targets(&urls(&["http://127.0.0.1:9", "http://[::1]:9"]), false).await.is_ok());
+        let e = check_targets(&urls(&["http://127.0.0.1:9", "http://192.0.2.1:80"]), false).await.unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "192.0.2.1:80 is not a loopback address; load-testing another machine needs --allow-remote"
+        );
+        assert!(check_targets(&urls(&["http://127.0.0.1:9", "http://192.0.2.1:80"]), true).await.is_ok());
+        let e = check_targets(&urls(&["http://127.0.0.1:9", "https://127.0.0.1:9"]), true).await.unwrap_err();
+        assert!(matches!(e, LoadtestError::Url(_)), "{e}");
     }
 }
