@@ -78,7 +78,7 @@ impl TokenHash {
     }
 
     /// As 64 lowercase hex digits (the cluster's room records).
-    pub fn to_hex(&self) -> String {
+    pub fn to_hex(self) -> String {
         self.0.iter().map(|b| format!("{b:02x}")).collect()
     }
 

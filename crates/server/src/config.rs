@@ -29,6 +29,117 @@ pub struct Config {
     pub record_dir: Option<std::path::PathBuf>,
     /// The limits.
     pub limits: Limits,
+    /// Set to join a cluster of nodes over NATS (`--nats`, `docs/cluster.md`); `None` runs alone.
+    pub cluster: Option<ClusterConfig>,
+}
+
+/// How a node joins its cluster: the NATS servers, its name, its credentials and TLS.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClusterConfig {
+    /// The NATS servers, `nats://HOST:PORT` (or `tls://`); the client picks one and fails over.
+    pub nats: Vec<String>,
+    /// This node's name in the cluster: 1 to 64 ASCII letters, digits, `-` or `_`, unique among
+    /// the nodes (`None`: `node-` and 8 random hex digits).
+    pub node: Option<String>,
+    /// A NATS `.creds` file (JWT and NKey seed).
+    pub credentials_file: Option<std::path::PathBuf>,
+    /// A NATS user name (with `password`).
+    pub user: Option<String>,
+    /// The user's password.
+    pub password: Option<String>,
+    /// A NATS authentication token.
+    pub token: Option<String>,
+    /// Refuse a NATS server that does not speak TLS.
+    pub tls_required: bool,
+    /// PEM certificates to trust for the NATS servers (besides the system's).
+    pub tls_ca_file: Option<std::path::PathBuf>,
+    /// A PEM client certificate for mutual TLS (with `tls_key_file`).
+    pub tls_cert_file: Option<std::path::PathBuf>,
+    /// The client certificate's PEM key.
+    pub tls_key_file: Option<std::path::PathBuf>,
+    /// How often the node says it is alive (and how many viewers it has in each room).
+    pub heartbeat_ms: u64,
+    /// A node not heard from for this long is dead: its participants leave on every other node.
+    pub node_timeout_ms: u64,
+    /// Packets waiting to be written to NATS; beyond it they are dropped (and counted), and the
+    /// other nodes resume from the next key packet.
+    pub outbox_packets: usize,
+    /// How long one key-value operation (room, roster) may take before the node answers
+    /// `cluster_unavailable`.
+    pub kv_timeout_ms: u64,
+}
+
+impl Default for ClusterConfig {
+    fn default() -> Self {
+        ClusterConfig {
+            nats: Vec::new(),
+            node: None,
+            credentials_file: None,
+            user: None,
+            password: None,
+            token: None,
+            tls_required: false,
+            tls_ca_file: None,
+            tls_cert_file: None,
+            tls_key_file: None,
+            heartbeat_ms: 500,
+            node_timeout_ms: 3_000,
+            outbox_packets: 65_536,
+            kv_timeout_ms: 2_000,
+        }
+    }
+}
+
+impl ClusterConfig {
+    /// `heartbeat_ms` as a duration.
+    pub fn heartbeat(&self) -> Duration {
+        Duration::from_millis(self.heartbeat_ms.max(1))
+    }
+    /// `node_timeout_ms` as a duration.
+    pub fn node_timeout(&self) -> Duration {
+        Duration::from_millis(self.node_timeout_ms.max(1))
+    }
+    /// `kv_timeout_ms` as a duration.
+    pub fn kv_timeout(&self) -> Duration {
+        Duration::from_millis(self.kv_timeout_ms.max(1))
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        if self.nats.is_empty() {
+            return Err(ConfigError::Invalid { field: "cluster.nats", expected: "at least one nats:// URL" });
+        }
+        if let Some(node) = &self.node
+            && !crate::cluster::is_valid_node_name(node)
+        {
+            return Err(ConfigError::Invalid {
+                field: "cluster.node",
+                expected: "1 to 64 ASCII letters, digits, '-' or '_'",
+            });
+        }
+        if self.heartbeat_ms == 0 || self.node_timeout_ms < 2 * self.heartbeat_ms {
+            return Err(ConfigError::Invalid {
+                field: "cluster.node_timeout_ms",
+                expected: "at least twice cluster.heartbeat_ms, which is above 0",
+            });
+        }
+        if self.outbox_packets == 0 || self.kv_timeout_ms == 0 {
+            return Err(ConfigError::Invalid {
+                field: "cluster.outbox_packets",
+                expected: "outbox_packets and kv_timeout_ms above 0",
+            });
+        }
+        if self.tls_cert_file.is_some() != self.tls_key_file.is_some() {
+            return Err(ConfigError::Invalid {
+                field: "cluster.tls_cert_file",
+                expected: "tls_cert_file and tls_key_file together",
+            });
+        }
+        if self.user.is_some() != self.password.is_some() {
+            return Err(ConfigError::Invalid { field: "cluster.user", expected: "user and password together" });
+        }
+        Ok(())
+    }
 }
 
 impl Default for Config {
@@ -41,6 +152,7 @@ impl Default for Config {
             models: vec!["default".to_owned()],
             record_dir: None,
             limits: Limits::default(),
+            cluster: None,
         }
     }
 }
@@ -300,6 +412,9 @@ impl Config {
         }
         if self.models.is_empty() {
             return Err(ConfigError::Invalid { field: "models", expected: "at least one model name" });
+        }
+        if let Some(cluster) = &self.cluster {
+            cluster.check()?;
         }
         Ok(())
     }

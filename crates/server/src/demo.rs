@@ -2,11 +2,15 @@
 //! FAP values (a talker, a smiler, a listener who nods), so that a fresh server shows a meeting
 //! with nothing else running. They publish through the same [`Publisher`] as sockets do.
 
+use std::sync::Arc;
+use std::time::Duration;
+
 use fap_codec::{Expression, FapFrame, FrameRate, Viseme};
 
 use crate::auth::Token;
+use crate::cluster::Cluster;
 use crate::ingest::fap_limit;
-use crate::room::{Publisher, frame_interval};
+use crate::room::{JoinError, Publisher, frame_interval};
 use crate::rooms::{CreateError, Rooms};
 use crate::shutdown::Shutdown;
 
@@ -120,6 +124,46 @@ pub fn open(rooms: &Rooms, model: &str, shutdown: Shutdown) -> Result<Token, Cre
         }
     }
     Ok(created.token)
+}
+
+/// Opens the demo room of a cluster: the first node to start makes it and plays its
+/// participants; a node that finds them playing elsewhere plays nothing. The join token, if this
+/// node made the room.
+pub async fn open_clustered(
+    cluster: &Arc<Cluster>,
+    rooms: &Rooms,
+    model: &str,
+    shutdown: Shutdown,
+) -> Result<Option<Token>, CreateError> {
+    let (room, token) = match cluster.create_room(Some(DEMO_ROOM), false, false).await {
+        Ok(created) => (created.room, Some(created.token)),
+        Err(CreateError::Exists(_)) => {
+            // Made by another node: this node's copy comes with the bucket's watch.
+            let mut waited = Duration::ZERO;
+            loop {
+                if let Some(room) = rooms.get(DEMO_ROOM) {
+                    break (room, None);
+                }
+                if waited >= Duration::from_secs(5) {
+                    tracing::warn!("cluster: the demo room exists but has not reached this node");
+                    return Ok(None);
+                }
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                waited += Duration::from_millis(50);
+            }
+        }
+        Err(e) => return Err(e),
+    };
+    for (name, clip) in DEMO_PARTICIPANTS {
+        match cluster.join_participant(&room, name, model).await {
+            Ok(participant) => {
+                tokio::spawn(play(participant.publisher, clip, shutdown.clone()));
+            }
+            Err(JoinError::NameTaken { .. }) => tracing::debug!(name, "demo participant plays on another node"),
+            Err(e) => tracing::warn!("demo participant {name} does not play: {e}"),
+        }
+    }
+    Ok(token)
 }
 
 async fn play(publisher: Publisher, clip: Clip, mut shutdown: Shutdown) {

@@ -143,7 +143,11 @@ async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body:
             }
         }
     };
-    match app.rooms.create(request.room.as_deref(), request.private) {
+    let created = match &app.cluster {
+        Some(cluster) => cluster.create_room(request.room.as_deref(), request.private, true).await,
+        None => app.rooms.create(request.room.as_deref(), request.private),
+    };
+    match created {
         Ok(created) => {
             tracing::info!(room = created.room.name(), private = request.private, "room created");
             let answer = CreatedRoom {
@@ -157,6 +161,7 @@ async fn create_room(State(app): State<Arc<AppState>>, headers: HeaderMap, body:
         Err(e @ CreateError::Exists(_)) => json_error(ErrorCode::RoomExists, e.to_string()),
         Err(e @ CreateError::TooMany(_)) => json_error(ErrorCode::TooManyRooms, e.to_string()),
         Err(e @ CreateError::Random(_)) => json_error(ErrorCode::Internal, e.to_string()),
+        Err(e @ CreateError::Unavailable(_)) => json_error(ErrorCode::ClusterUnavailable, e.to_string()),
     }
 }
 
@@ -191,7 +196,16 @@ async fn delete_room(State(app): State<Arc<AppState>>, Path(room): Path<String>,
         Err(refused) => return refused,
     };
     // Another request may have deleted it meanwhile: that is the same outcome.
-    app.rooms.remove(room.name());
+    match &app.cluster {
+        Some(cluster) if room.is_clustered() => {
+            if let Err(e) = cluster.delete_room(room.name()).await {
+                return json_error(ErrorCode::ClusterUnavailable, format!("room {}: {e}", room.name()));
+            }
+        }
+        _ => {
+            app.rooms.remove(room.name());
+        }
+    }
     tracing::info!(room = room.name(), "room deleted");
     StatusCode::NO_CONTENT.into_response()
 }

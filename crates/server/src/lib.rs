@@ -42,6 +42,8 @@
 //! - `model_assets`: the face models' assets for viewers (`GET /api/models/...`): basis, mesh,
 //!   texture, and a JSON summary.
 //! - `metrics`: the counters and their Prometheus text.
+//! - `cluster`: `--nats`: rooms, rosters and streams shared with the other nodes of a cluster
+//!   over NATS (`docs/cluster.md`); absent, the node runs alone.
 //! - `fap_table` and `arkit_table`: `GET /api/faps` (the FAP table for pages that build
 //!   controls) and `GET /api/arkit` (face-capture's ARKit → FAP mapping for pages that map).
 //! - `demo`: the `demo` room and its three built-in participants.
@@ -52,6 +54,7 @@
 
 mod arkit_table;
 mod auth;
+mod cluster;
 mod config;
 mod demo;
 mod faces;
@@ -73,7 +76,8 @@ mod ws;
 
 pub use arkit_table::json as arkit_table_json;
 pub use auth::Token;
-pub use config::{Config, ConfigError, Limits};
+pub use cluster::{Cluster, ClusterError};
+pub use config::{ClusterConfig, Config, ConfigError, Limits};
 pub use demo::{CLIP_FRAMES, Clip, DEMO_PARTICIPANTS};
 pub use faces::Faces;
 pub use ingest::fap_limit;

@@ -58,6 +58,20 @@ pub struct Metrics {
     pub recording_packets_dropped: AtomicU64,
     /// Recordings not made because `max_recordings` were being written.
     pub recordings_refused: AtomicU64,
+    /// Messages this node published to NATS (stream packets, key requests).
+    pub cluster_messages_out: AtomicU64,
+    /// Stream packets this node received from NATS.
+    pub cluster_messages_in: AtomicU64,
+    /// Messages for NATS dropped: the outbox was full or the connection down.
+    pub cluster_outbox_dropped: AtomicU64,
+    /// Remote packets held back because one before them was lost (until the next key packet).
+    pub cluster_gaps: AtomicU64,
+    /// Messages from NATS that were not what their subject promised.
+    pub cluster_bad_messages: AtomicU64,
+    /// Key packets this node asked other nodes for.
+    pub cluster_key_requests_sent: AtomicU64,
+    /// Key packet requests other nodes sent to this one.
+    pub cluster_key_requests_received: AtomicU64,
     /// Replays playing now.
     pub replays_running: AtomicU64,
 }
@@ -80,7 +94,7 @@ impl Metrics {
     pub fn render(&self, rooms: usize, queue_high_water: usize, live_dropped: u64) -> String {
         let total = self.packets_dropped_by_departed.load(Ordering::Relaxed) + live_dropped;
         let dropped = AtomicU64::new(self.packets_dropped_exported.fetch_max(total, Ordering::Relaxed).max(total));
-        let rows: [(&str, &str, &str, &AtomicU64); 23] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 30] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -114,6 +128,28 @@ impl Metrics {
             ),
             ("recordings_refused_total", "counter", "recordings refused by max_recordings", &self.recordings_refused),
             ("replays_running", "gauge", "recorded files being replayed", &self.replays_running),
+            ("cluster_messages_out_total", "counter", "messages published to NATS", &self.cluster_messages_out),
+            ("cluster_messages_in_total", "counter", "stream packets received from NATS", &self.cluster_messages_in),
+            (
+                "cluster_outbox_dropped_total",
+                "counter",
+                "messages for NATS dropped (outbox full or disconnected)",
+                &self.cluster_outbox_dropped,
+            ),
+            ("cluster_gaps_total", "counter", "remote packets held back after a gap", &self.cluster_gaps),
+            ("cluster_bad_messages_total", "counter", "malformed messages from NATS", &self.cluster_bad_messages),
+            (
+                "cluster_key_requests_sent_total",
+                "counter",
+                "key packets asked of other nodes",
+                &self.cluster_key_requests_sent,
+            ),
+            (
+                "cluster_key_requests_received_total",
+                "counter",
+                "key packets other nodes asked for",
+                &self.cluster_key_requests_received,
+            ),
         ];
         let mut out = String::new();
         for (name, kind, help, value) in rows {

@@ -213,7 +213,8 @@ pub async fn start(
     }
     let slot = ReplaySlot::take(&app.metrics, app.limits.max_replays)?;
     let model = app.config.models.first().cloned().unwrap_or_else(|| "default".to_owned());
-    let participant = room.join_participant(&name, &model).map_err(ReplayError::Join)?;
+    let participant =
+        crate::cluster::join_participant(app.cluster.as_ref(), room, &name, &model).await.map_err(ReplayError::Join)?;
     // The replay publishes only; its receiver half is not needed.
     drop(participant.receiver);
     let publisher = participant.publisher;

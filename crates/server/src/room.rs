@@ -32,6 +32,49 @@ use crate::receiver::{Pushed, ReceiverQueue};
 use crate::record::{RecordSink, SinkState};
 use facecast_protocol::{CLOSE_POLICY, ErrorCode, ServerMessage, StreamId, StreamInfo, ViewMode, data_frame};
 
+/// What a room of a cluster (`crate::cluster`) tells the rest of the cluster. The room calls it
+/// under its lock, so every method returns at once (it queues; NATS is written by a task).
+pub trait ClusterLink: fmt::Debug + Send + Sync {
+    /// A local stream's data frame (stream tag + packet), its `seq`-th since the stream began.
+    fn publish(&self, stream: StreamId, seq: u64, data: &Bytes);
+    /// Asks the node `origin`, where `stream` is published, for a key packet soon.
+    fn request_key(&self, stream: StreamId, origin: &str);
+    /// A local participant left: its roster entry goes.
+    fn released(&self, stream: StreamId);
+    /// Whether the room has local receivers now (the node subscribes to it only while it has).
+    fn receivers_changed(&self, any: bool);
+}
+
+/// A stream published on another node of the cluster: its packets arrive from NATS in order,
+/// numbered; they are decoded here (for late joiners' key packets and for renderers) and
+/// forwarded as they came, or not at all until the next key packet after a gap.
+#[derive(Debug)]
+struct Remote {
+    /// The node it is published on.
+    node: String,
+    /// That node's boot id when the stream joined.
+    boot: String,
+    decoder: fap_codec::wire::WireDecoder,
+    /// The number the next packet must have to follow on.
+    next_seq: Option<u64>,
+    /// Whether the packets so far follow on from a key packet without a gap.
+    synced: bool,
+}
+
+/// What [`Room::relay_remote`] did with a packet from another node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Relayed {
+    /// Forwarded to the local receivers.
+    Forwarded,
+    /// Held back: it does not follow on from what was forwarded (a gap); a key packet was asked
+    /// for.
+    Gap,
+    /// No such remote stream here (it left, or the roster has not told this node yet).
+    Unknown,
+    /// Its tag is not its stream's, or it does not decode; a key packet was asked for.
+    Bad,
+}
+
 /// A stream's latest relayed frame and its rate (`None` before the first), replaced on every
 /// publish: a reader that falls behind sees only the newest (latest wins), and nobody waits.
 pub type LatestFrame = Option<(FapFrame, FrameRate)>;
@@ -75,6 +118,13 @@ pub enum JoinError {
         /// The room.
         room: String,
     },
+    /// A clustered node could not reach the cluster's roster (NATS) to admit a participant.
+    Unavailable {
+        /// The room.
+        room: String,
+        /// What failed.
+        why: String,
+    },
 }
 
 impl fmt::Display for JoinError {
@@ -85,6 +135,9 @@ impl fmt::Display for JoinError {
             }
             JoinError::Full { room, limit, what } => write!(f, "room {room}: full ({limit} {what})"),
             JoinError::Closed { room } => write!(f, "room {room} was closed"),
+            JoinError::Unavailable { room, why } => {
+                write!(f, "room {room}: the cluster cannot be reached to join ({why}); try again later")
+            }
             JoinError::Exhausted { room } => write!(
                 f,
                 "room {room}: every stream id (1 to 2^32 - 1) has been given out; delete the room and make it again"
@@ -103,6 +156,7 @@ impl JoinError {
             JoinError::Closed { .. } => ErrorCode::NoRoom,
             JoinError::Full { .. } => ErrorCode::RoomFull,
             JoinError::Exhausted { .. } => ErrorCode::RoomExhausted,
+            JoinError::Unavailable { .. } => ErrorCode::ClusterUnavailable,
         }
     }
 }
@@ -146,6 +200,10 @@ struct Stream {
     /// Set when the room's owner removes the participant, or the room closes: a built-in
     /// participant (a replay) stops; a socket's receiver is closed beside it.
     removed: watch::Sender<bool>,
+    /// Packets sent to the cluster so far (a local stream of a clustered room).
+    sent: u64,
+    /// Set for a stream published on another node.
+    remote: Option<Remote>,
 }
 
 impl Stream {
@@ -167,6 +225,32 @@ impl Stream {
     fn force_key(&mut self) {
         if let Some(e) = &mut self.encoder {
             e.request_key();
+        }
+    }
+
+    /// A key packet soon: made here for a local stream, asked of its node for a remote one.
+    fn ask_key(&mut self, link: Option<&Arc<dyn ClusterLink>>) {
+        match (&self.remote, link) {
+            (Some(remote), Some(link)) => link.request_key(self.info.stream, &remote.node),
+            (Some(_), None) => {}
+            (None, _) => self.force_key(),
+        }
+    }
+
+    fn new(info: StreamInfo, remote: Option<Remote>) -> Stream {
+        Stream {
+            info,
+            encoder: None,
+            fps: None,
+            packet: Vec::new(),
+            last_frame: None,
+            joiner_key: None,
+            last_forced_key: None,
+            latest: watch::Sender::new(None),
+            recorder: None,
+            removed: watch::Sender::new(false),
+            sent: 0,
+            remote,
         }
     }
 }
@@ -192,13 +276,41 @@ struct RoomState {
     viewers: usize,
     /// Since when nobody has been in the room (`None` while someone is).
     empty_since: Option<Instant>,
+    /// The viewers other nodes of the cluster have in the room, by node (their heartbeats).
+    remote_viewers: BTreeMap<String, usize>,
+    /// Packets of remote streams this node has not been told of yet: a stream's first packets
+    /// may come before the roster's news of its joining. Replayed when it joins; bounded.
+    early: BTreeMap<StreamId, EarlyPackets>,
 }
+
+/// A remote stream's packets that came before the stream did.
+#[derive(Debug)]
+struct EarlyPackets {
+    since: Instant,
+    packets: Vec<(u64, Bytes)>,
+}
+
+/// Remote streams whose packets are kept before they join, at most.
+const EARLY_STREAMS: usize = 8;
+/// Packets kept per such stream, at most.
+const EARLY_PACKETS: usize = 256;
+/// How long such packets are kept.
+const EARLY_FOR: Duration = Duration::from_secs(2);
 
 impl RoomState {
     fn note_if_empty(&mut self) {
-        if self.streams.is_empty() && self.receivers.is_empty() && self.empty_since.is_none() {
+        if self.streams.is_empty()
+            && self.receivers.is_empty()
+            && self.remote_viewers.is_empty()
+            && self.empty_since.is_none()
+        {
             self.empty_since = Some(Instant::now());
         }
+    }
+
+    /// Viewers on every node.
+    fn all_viewers(&self) -> usize {
+        self.viewers + self.remote_viewers.values().sum::<usize>()
     }
 
     fn broadcast_control(&self, message: &ServerMessage, except: Option<u64>) {
@@ -212,14 +324,31 @@ impl RoomState {
 
     /// Every stream's next packet a key packet, for receivers that lost packets; at most once per
     /// `gap` per stream.
-    fn refresh_keys(&mut self, gap: Duration) {
+    fn refresh_keys(&mut self, gap: Duration, link: Option<&Arc<dyn ClusterLink>>) {
         let now = Instant::now();
         for st in self.streams.values_mut() {
             if st.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
                 st.last_forced_key = Some(now);
-                st.force_key();
+                st.ask_key(link);
             }
         }
+    }
+
+    /// Pushes a stream's data frame into every receiver that takes it; whether a queue
+    /// overflowed (each overflow counted).
+    fn fan_out(&self, stream_id: StreamId, bytes: &Bytes, key: bool, metrics: &Metrics) -> bool {
+        let mut overflowed = false;
+        for r in self.receivers.values() {
+            if r.packets
+                && r.own != Some(stream_id)
+                && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed
+            {
+                overflowed = true;
+                // One overflow (the packets it dropped are the queue's own count).
+                metrics::inc(&metrics.packets_dropped);
+            }
+        }
+        overflowed
     }
 }
 
@@ -239,6 +368,8 @@ pub struct Room {
     expires: bool,
     /// Set once the room is deleted or expired: nobody joins it any more.
     closed: std::sync::atomic::AtomicBool,
+    /// Set in a cluster: where the room's packets and key requests go.
+    link: Option<Arc<dyn ClusterLink>>,
 }
 
 /// A room as `GET /api/rooms` lists it.
@@ -273,7 +404,24 @@ impl Room {
             stream_set: watch::Sender::new(0),
             expires: false,
             closed: std::sync::atomic::AtomicBool::new(false),
+            link: None,
         }
+    }
+
+    /// The room, as a room of a cluster.
+    pub fn with_link(mut self, link: Arc<dyn ClusterLink>) -> Self {
+        self.link = Some(link);
+        self
+    }
+
+    /// Whether it goes once empty for `empty_room_ttl_ms`.
+    pub fn expires(&self) -> bool {
+        self.expires
+    }
+
+    /// The hashes of its join token and view token.
+    pub fn token_hashes(&self) -> (TokenHash, Option<TokenHash>) {
+        (self.join_token, self.view_token)
     }
 
     /// The room, going once it has been empty for `empty_room_ttl_ms`.
@@ -358,7 +506,7 @@ impl Room {
             room: self.name.clone(),
             private: self.view_token.is_some(),
             streams: s.streams.values().map(|st| st.info.clone()).collect(),
-            viewers: s.viewers,
+            viewers: s.all_viewers(),
         }
     }
 
@@ -386,7 +534,7 @@ impl Room {
     /// Asks every stream for a key packet soon (a renderer's push overflowed a queue that also
     /// holds packets), within `key_refresh_min_interval_ms`.
     pub fn refresh_keys(&self) {
-        self.lock().refresh_keys(self.limits.key_refresh_min_interval());
+        self.lock().refresh_keys(self.limits.key_refresh_min_interval(), self.link.as_ref());
     }
 
     /// Adds a receiver: queues the room message, then a key packet of every stream now, and
@@ -401,25 +549,38 @@ impl Room {
     ) -> u64 {
         let streams: Vec<StreamInfo> =
             s.streams.values().filter(|st| Some(st.info.stream) != own).map(|st| st.info.clone()).collect();
-        let viewers = s.viewers + usize::from(is_viewer);
+        let viewers = s.all_viewers() + usize::from(is_viewer);
         queue
             .push_control(ServerMessage::Room { room: self.name.clone(), you: own, streams, viewers }.to_json().into());
         for stream in s.streams.values_mut() {
             if Some(stream.info.stream) == own || !packets {
                 continue;
             }
+            let remote = stream.remote.is_some();
             if let Some(key) = stream.joiner_key() {
                 queue.push_data(stream.info.stream, key, true);
-                queue.await_key(stream.info.stream);
+            } else if !remote {
+                continue;
+            }
+            // A remote stream with nothing decoded yet starts this receiver at its next key.
+            queue.await_key(stream.info.stream);
+            if remote {
+                // Joiners come in crowds: one request per interval reaches the stream's node.
+                ask_key_at_most(stream, JOINER_KEY_INTERVAL, self.link.as_ref());
+            } else {
                 stream.force_key();
             }
         }
         let id = s.next_receiver;
         s.next_receiver += 1;
+        let first = s.receivers.is_empty();
         s.receivers.insert(id, ReceiverEntry { queue: queue.clone(), own, is_viewer, packets });
         s.empty_since = None;
         if is_viewer {
             s.viewers += 1;
+        }
+        if first && let Some(link) = &self.link {
+            link.receivers_changed(true);
         }
         id
     }
@@ -427,6 +588,17 @@ impl Room {
     /// Joins as a participant: a stream under `name` for the face model `model`, and a receiver of
     /// every other stream. The others are told.
     pub fn join_participant(self: &Arc<Self>, name: &str, model: &str) -> Result<Participant, JoinError> {
+        self.join_participant_as(name, model, None)
+    }
+
+    /// [`Room::join_participant`] with the stream id the cluster's roster gave out (`None`: the
+    /// room's own next id).
+    pub fn join_participant_as(
+        self: &Arc<Self>,
+        name: &str,
+        model: &str,
+        given: Option<StreamId>,
+    ) -> Result<Participant, JoinError> {
         self.check_open()?;
         let mut s = self.lock();
         if s.streams.values().any(|st| st.info.name == name) {
@@ -439,27 +611,20 @@ impl Room {
                 what: "participants",
             });
         }
-        let Ok(id) = StreamId::try_from(s.next_stream) else {
-            return Err(JoinError::Exhausted { room: self.name.clone() });
+        let id = match given {
+            Some(id) if s.streams.contains_key(&id) => return Err(JoinError::Exhausted { room: self.name.clone() }),
+            Some(id) => id,
+            None => {
+                let Ok(id) = StreamId::try_from(s.next_stream) else {
+                    return Err(JoinError::Exhausted { room: self.name.clone() });
+                };
+                s.next_stream += 1;
+                id
+            }
         };
-        s.next_stream += 1;
         let info = StreamInfo { stream: id, name: name.to_owned(), model: model.to_owned() };
         s.broadcast_control(&ServerMessage::Joined(info.clone()), None);
-        s.streams.insert(
-            id,
-            Stream {
-                info,
-                encoder: None,
-                fps: None,
-                packet: Vec::new(),
-                last_frame: None,
-                joiner_key: None,
-                last_forced_key: None,
-                latest: watch::Sender::new(None),
-                recorder: None,
-                removed: watch::Sender::new(false),
-            },
-        );
+        s.streams.insert(id, Stream::new(info, None));
         self.stream_set.send_modify(|v| *v += 1);
         let queue = self.new_queue();
         let receiver = self.add_receiver(&mut s, &queue, Some(id), false, true);
@@ -474,7 +639,7 @@ impl Room {
     pub fn join_viewer(self: &Arc<Self>, mode: ViewMode) -> Result<Receiver, JoinError> {
         self.check_open()?;
         let mut s = self.lock();
-        if s.viewers >= self.limits.max_viewers_per_room {
+        if s.all_viewers() >= self.limits.max_viewers_per_room {
             return Err(JoinError::Full {
                 room: self.name.clone(),
                 limit: self.limits.max_viewers_per_room,
@@ -496,6 +661,9 @@ impl Room {
         let s = &mut *guard;
         let error = |cause| PublishError { room: self.name.clone(), name: name.to_owned(), cause };
         let Some(stream) = s.streams.get_mut(&stream_id) else { return Ok(()) };
+        if stream.remote.is_some() {
+            return Ok(());
+        }
         if stream.fps != Some(fps) || stream.encoder.is_none() {
             // A new rate starts a new encoder, whose first packet is a key packet.
             let mut encoder = WireEncoder::new(fps, WireOptions::default()).map_err(error)?;
@@ -529,23 +697,185 @@ impl Room {
                 SinkState::Ended => stream.recorder = None,
             }
         }
-        let mut overflowed = false;
-        for r in s.receivers.values() {
-            if r.packets
-                && r.own != Some(stream_id)
-                && r.queue.push_data(stream_id, bytes.clone(), key) == Pushed::Overflowed
-            {
-                overflowed = true;
-                // One overflow (the packets it dropped are the queue's own count).
-                metrics::inc(&self.metrics.packets_dropped);
-            }
+        if let Some(link) = &self.link {
+            link.publish(stream_id, stream.sent, &bytes);
+            stream.sent += 1;
         }
+        let overflowed = s.fan_out(stream_id, &bytes, key, &self.metrics);
         metrics::inc(&self.metrics.frames_published);
         if overflowed {
             // Every stream may have lost packets in that queue; refresh each, but not too often.
-            s.refresh_keys(self.limits.key_refresh_min_interval());
+            s.refresh_keys(self.limits.key_refresh_min_interval(), self.link.as_ref());
         }
         Ok(())
+    }
+
+    /// A stream of another node joined (the cluster's roster says so): the room's receivers are
+    /// told, and its packets are taken from now on. Nothing if the id is known already.
+    pub fn add_remote_stream(&self, info: StreamInfo, node: &str, boot: &str) {
+        let mut s = self.lock();
+        let id = info.stream;
+        if s.streams.contains_key(&id) {
+            return;
+        }
+        s.broadcast_control(&ServerMessage::Joined(info.clone()), None);
+        let remote = Remote {
+            node: node.to_owned(),
+            boot: boot.to_owned(),
+            decoder: fap_codec::wire::WireDecoder::new(),
+            next_seq: None,
+            synced: false,
+        };
+        let early = s.early.remove(&id);
+        let mut stream = Stream::new(info, Some(remote));
+        if !s.receivers.is_empty() && early.as_ref().is_none_or(|e| e.packets.is_empty()) {
+            stream.ask_key(self.link.as_ref());
+        }
+        s.streams.insert(id, stream);
+        s.empty_since = None;
+        self.stream_set.send_modify(|v| *v += 1);
+        drop(s);
+        for (seq, data) in early.map(|e| e.packets).unwrap_or_default() {
+            self.relay_remote(id, seq, data);
+        }
+    }
+
+    /// A stream of another node left (its roster entry went, or its node died): as a local
+    /// participant leaving. Whether it was here.
+    pub fn remove_remote_stream(&self, stream_id: StreamId) -> bool {
+        if self.lock().streams.get(&stream_id).is_none_or(|st| st.remote.is_none()) {
+            return false;
+        }
+        self.leave_participant(stream_id);
+        true
+    }
+
+    /// The streams of other nodes here: id, node and the node's boot id.
+    pub fn remote_streams(&self) -> Vec<(StreamId, String, String)> {
+        let s = self.lock();
+        let remote = |st: &Stream| st.remote.as_ref().map(|r| (st.info.stream, r.node.clone(), r.boot.clone()));
+        s.streams.values().filter_map(remote).collect()
+    }
+
+    /// Whether the room is a room of a cluster.
+    pub fn is_clustered(&self) -> bool {
+        self.link.is_some()
+    }
+
+    /// Asks every remote stream's node for a key packet now (this node has just subscribed, or
+    /// come back to NATS), if the room has receivers.
+    pub fn ask_remote_keys(&self) {
+        let Some(link) = &self.link else { return };
+        let mut s = self.lock();
+        if s.receivers.is_empty() {
+            return;
+        }
+        for st in s.streams.values_mut() {
+            if let Some(remote) = &mut st.remote {
+                remote.synced = false;
+                link.request_key(st.info.stream, &remote.node);
+            }
+        }
+    }
+
+    /// The local streams here (published on this node).
+    pub fn local_streams(&self) -> Vec<StreamInfo> {
+        let s = self.lock();
+        s.streams.values().filter(|st| st.remote.is_none()).map(|st| st.info.clone()).collect()
+    }
+
+    /// A packet of a remote stream, the `seq`-th its node sent (`data`: stream tag + packet, as
+    /// local receivers get it). It is forwarded only if it follows on from the last one without
+    /// a gap, or is a key packet; otherwise it is held back and a key packet asked for, so that
+    /// no receiver ever decodes a delta against the wrong state.
+    pub fn relay_remote(&self, stream_id: StreamId, seq: u64, data: Bytes) -> Relayed {
+        let mut guard = self.lock();
+        let s = &mut *guard;
+        let link = self.link.as_ref();
+        let gap = self.limits.key_refresh_min_interval();
+        let Some(stream) = s.streams.get_mut(&stream_id) else {
+            keep_early(&mut s.early, stream_id, seq, data);
+            return Relayed::Unknown;
+        };
+        let Some(remote) = &mut stream.remote else { return Relayed::Unknown };
+        let packet = match facecast_protocol::split_data_frame(&data) {
+            Ok((tag, packet)) if tag == stream_id => packet,
+            _ => {
+                remote.synced = false;
+                ask_key_at_most(stream, gap, link);
+                return Relayed::Bad;
+            }
+        };
+        let key = fap_codec::wire::is_key_packet(packet);
+        let follows = remote.synced && remote.next_seq == Some(seq);
+        remote.next_seq = seq.checked_add(1);
+        if !key && !follows {
+            remote.synced = false;
+            ask_key_at_most(stream, gap, link);
+            return Relayed::Gap;
+        }
+        let frame = match remote.decoder.decode(packet) {
+            Ok(frame) => frame,
+            Err(_) => {
+                remote.synced = false;
+                ask_key_at_most(stream, gap, link);
+                return Relayed::Bad;
+            }
+        };
+        remote.synced = true;
+        let fps = remote.decoder.fps();
+        stream.fps = fps;
+        stream.last_frame = Some(frame);
+        if let Some(fps) = fps {
+            stream.latest.send_replace(Some((frame, fps)));
+        }
+        let overflowed = s.fan_out(stream_id, &data, key, &self.metrics);
+        metrics::inc(&self.metrics.frames_published);
+        if overflowed {
+            s.refresh_keys(gap, link);
+        }
+        Relayed::Forwarded
+    }
+
+    /// Another node asked for a key packet of a local stream (its receivers joined or lost
+    /// packets): the stream's next packet is one, at most once per [`JOINER_KEY_INTERVAL`] (the
+    /// asking nodes space their requests for lost packets by `key_refresh_min_interval_ms`).
+    pub fn key_requested(&self, stream_id: StreamId) {
+        let mut s = self.lock();
+        if let Some(stream) = s.streams.get_mut(&stream_id).filter(|st| st.remote.is_none()) {
+            ask_key_at_most(stream, JOINER_KEY_INTERVAL, None);
+        }
+    }
+
+    /// Every local stream's next packet a key packet (the cluster connection came back: other
+    /// nodes may have missed packets).
+    pub fn force_local_keys(&self) {
+        for st in self.lock().streams.values_mut().filter(|st| st.remote.is_none()) {
+            st.force_key();
+        }
+    }
+
+    /// The viewers `node` has in the room now (from its heartbeat).
+    pub fn set_remote_viewers(&self, node: &str, viewers: usize) {
+        let mut s = self.lock();
+        if viewers == 0 {
+            if s.remote_viewers.remove(node).is_some() {
+                s.note_if_empty();
+            }
+        } else {
+            s.remote_viewers.insert(node.to_owned(), viewers);
+            s.empty_since = None;
+        }
+    }
+
+    /// The nodes that have told of viewers here.
+    pub fn remote_viewer_nodes(&self) -> Vec<String> {
+        self.lock().remote_viewers.keys().cloned().collect()
+    }
+
+    /// The viewers on this node.
+    pub fn local_viewers(&self) -> usize {
+        self.lock().viewers
     }
 
     fn attach_recorder(&self, stream_id: StreamId, sink: RecordSink) {
@@ -559,6 +889,11 @@ impl Room {
     fn leave_participant(&self, stream_id: StreamId) {
         let mut s = self.lock();
         if let Some(stream) = s.streams.remove(&stream_id) {
+            if stream.remote.is_none()
+                && let Some(link) = &self.link
+            {
+                link.released(stream_id);
+            }
             let left = ServerMessage::Left { stream: stream_id, name: stream.info.name };
             s.broadcast_control(&left, None);
             // Dropping `stream.latest` closes its feed: its renderers end.
@@ -578,6 +913,11 @@ impl Room {
             if r.is_viewer {
                 s.viewers -= 1;
             }
+            if s.receivers.is_empty()
+                && let Some(link) = &self.link
+            {
+                link.receivers_changed(false);
+            }
         }
         s.note_if_empty();
     }
@@ -593,6 +933,33 @@ impl Room {
     pub fn queue_stats(&self) -> (usize, u64) {
         let s = self.lock();
         s.receivers.values().fold((0, 0), |(hw, d), r| (hw.max(r.queue.high_water()), d + r.queue.dropped()))
+    }
+}
+
+/// Keeps a packet of a stream not (yet) known, within the bounds above.
+fn keep_early(early: &mut BTreeMap<StreamId, EarlyPackets>, stream: StreamId, seq: u64, data: Bytes) {
+    let now = Instant::now();
+    early.retain(|_, e| now.duration_since(e.since) < EARLY_FOR);
+    if !early.contains_key(&stream) && early.len() >= EARLY_STREAMS {
+        return;
+    }
+    let entry = early.entry(stream).or_insert_with(|| EarlyPackets { since: now, packets: Vec::new() });
+    if entry.packets.len() < EARLY_PACKETS {
+        entry.packets.push((seq, data));
+    }
+}
+
+/// How often a node asks for (and makes) a key packet of a stream for receivers that joined: a
+/// joiner starts at once from the key packet its node makes, and follows the stream's own packets
+/// from the origin's next key packet, at most this long after.
+pub const JOINER_KEY_INTERVAL: Duration = Duration::from_millis(100);
+
+/// A key packet of `stream` soon, at most once per `gap`.
+fn ask_key_at_most(stream: &mut Stream, gap: Duration, link: Option<&Arc<dyn ClusterLink>>) {
+    let now = Instant::now();
+    if stream.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
+        stream.last_forced_key = Some(now);
+        stream.ask_key(link);
     }
 }
 

@@ -25,6 +25,8 @@ pub enum CreateError {
     TooMany(usize),
     /// No token could be made.
     Random(RandomError),
+    /// A clustered node could not reach the cluster's bucket (NATS).
+    Unavailable(String),
 }
 
 impl fmt::Display for CreateError {
@@ -36,6 +38,7 @@ impl fmt::Display for CreateError {
             CreateError::Exists(n) => write!(f, "room {n} exists already"),
             CreateError::TooMany(limit) => write!(f, "the server holds its most rooms ({limit})"),
             CreateError::Random(e) => write!(f, "{e}"),
+            CreateError::Unavailable(why) => write!(f, "the cluster cannot be reached ({why}); try again later"),
         }
     }
 }
@@ -97,18 +100,30 @@ impl Rooms {
         if !is_valid_name(name) {
             return Err(CreateError::BadName(name.to_owned()));
         }
+        let room = Room::new(
+            name.to_owned(),
+            token.hash(),
+            view_token.as_ref().map(Token::hash),
+            self.limits.clone(),
+            self.metrics.clone(),
+        );
+        let room = self.insert_room(if expires { room.expiring() } else { room })?;
+        Ok(CreatedRoom { room, token, view_token })
+    }
+
+    /// Adds a room made elsewhere (a cluster's): refused if its name is taken here or
+    /// `max_rooms` exist.
+    pub fn insert_room(&self, room: Room) -> Result<Arc<Room>, CreateError> {
         let mut rooms = self.lock();
-        if rooms.contains_key(name) {
-            return Err(CreateError::Exists(name.to_owned()));
+        if rooms.contains_key(room.name()) {
+            return Err(CreateError::Exists(room.name().to_owned()));
         }
         if rooms.len() >= self.limits.max_rooms {
             return Err(CreateError::TooMany(self.limits.max_rooms));
         }
-        let room =
-            Room::new(name.to_owned(), token.hash(), view_token.as_ref().map(Token::hash), self.limits.clone(), self.metrics.clone());
-        let room = Arc::new(if expires { room.expiring() } else { room });
-        rooms.insert(name.to_owned(), room.clone());
-        Ok(CreatedRoom { room, token, view_token })
+        let room = Arc::new(room);
+        rooms.insert(room.name().to_owned(), room.clone());
+        Ok(room)
     }
 
     /// Deletes the room called `name`: its sockets close with 1001 `room closed`, its replays

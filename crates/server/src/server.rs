@@ -36,6 +36,7 @@ use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tokio::time::{Instant, Sleep};
 
 use crate::auth::{OriginPolicy, Token};
+use crate::cluster::{Cluster, ClusterError};
 use crate::config::{Config, Limits};
 use crate::faces::Faces;
 use crate::metrics::{self, Metrics};
@@ -65,6 +66,8 @@ pub struct AppState {
     pub renders: Arc<RenderHub>,
     /// The face models' assets for viewers.
     pub assets: Arc<ModelAssets>,
+    /// The cluster this node belongs to (`config.cluster`), if any.
+    pub cluster: Option<Arc<Cluster>>,
 }
 
 /// Why the server could not start.
@@ -79,6 +82,8 @@ pub enum StartError {
     },
     /// The demo room could not be made.
     Demo(CreateError),
+    /// The cluster could not be joined.
+    Cluster(ClusterError),
 }
 
 impl std::fmt::Display for StartError {
@@ -86,6 +91,7 @@ impl std::fmt::Display for StartError {
         match self {
             StartError::Bind { addr, error } => write!(f, "cannot listen on {addr}: {error}"),
             StartError::Demo(e) => write!(f, "cannot open the demo room: {e}"),
+            StartError::Cluster(e) => write!(f, "{e}"),
         }
     }
 }
@@ -118,16 +124,24 @@ impl Server {
         let rooms = Arc::new(Rooms::new(limits.clone(), metrics.clone()));
         let trigger = ShutdownTrigger::new();
         let origins = OriginPolicy::new(&config.allowed_origins);
-        let demo_token = if config.demo {
-            let model = config.models[0].clone();
-            Some(demo::open(&rooms, &model, trigger.subscribe()).map_err(StartError::Demo)?)
-        } else {
-            None
+        let cluster = match &config.cluster {
+            Some(c) => Some(
+                Cluster::join(c, rooms.clone(), limits.clone(), metrics.clone()).await.map_err(StartError::Cluster)?,
+            ),
+            None => None,
+        };
+        let model = config.models[0].clone();
+        let demo_token = match (&cluster, config.demo) {
+            (_, false) => None,
+            (None, true) => Some(demo::open(&rooms, &model, trigger.subscribe()).map_err(StartError::Demo)?),
+            (Some(cluster), true) => {
+                demo::open_clustered(cluster, &rooms, &model, trigger.subscribe()).await.map_err(StartError::Demo)?
+            }
         };
         let assets = Arc::new(ModelAssets::new(faces.clone(), limits.jpeg_quality));
         let renders = Arc::new(RenderHub::new(faces, limits.clone(), metrics.clone()));
         let shutdown = trigger.subscribe();
-        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown, renders, assets });
+        let state = Arc::new(AppState { config, limits, rooms, metrics, origins, shutdown, renders, assets, cluster });
         Ok(Server { listener, state, trigger, demo_token })
     }
 
@@ -152,6 +166,11 @@ impl Server {
         self.state.metrics.clone()
     }
 
+    /// The cluster it belongs to, if any.
+    pub fn cluster(&self) -> Option<Arc<Cluster>> {
+        self.state.cluster.clone()
+    }
+
     /// Serves until `signal` completes, then closes every socket with a close frame (1001) and
     /// waits up to `shutdown_grace_ms` for them to finish.
     pub async fn run(self, signal: impl Future<Output = ()> + Send + 'static) -> io::Result<()> {
@@ -159,8 +178,9 @@ impl Server {
         let grace = state.limits.shutdown_grace();
         let rooms = state.rooms.clone();
         if let Some(ttl) = state.limits.empty_room_ttl() {
-            tokio::spawn(expire_rooms(rooms.clone(), ttl, trigger.subscribe()));
+            tokio::spawn(expire_rooms(rooms.clone(), state.cluster.clone(), ttl, trigger.subscribe()));
         }
+        let cluster = state.cluster.clone();
         let mut listener = CappedListener::new(listener, &state.limits, state.metrics.clone());
         let body_timeout = state.limits.request_body_timeout();
         let metrics = state.metrics.clone();
@@ -172,6 +192,9 @@ impl Server {
             fire.fire();
             for room in rooms.all() {
                 room.close_all(CLOSE_GOING_AWAY, REASON_SHUTDOWN);
+            }
+            if let Some(cluster) = cluster {
+                cluster.leave().await;
             }
         };
         // Every connection task holds a `done` receiver; `closed()` waits for the last to go.
@@ -199,7 +222,7 @@ impl Server {
 }
 
 /// Deletes the rooms that have been empty for `ttl`, looking a few times per `ttl`.
-async fn expire_rooms(rooms: Arc<Rooms>, ttl: Duration, mut shutdown: Shutdown) {
+async fn expire_rooms(rooms: Arc<Rooms>, cluster: Option<Arc<Cluster>>, ttl: Duration, mut shutdown: Shutdown) {
     let period = (ttl / 4).clamp(Duration::from_millis(50), Duration::from_secs(30));
     let mut ticks = tokio::time::interval(period);
     loop {
@@ -208,6 +231,12 @@ async fn expire_rooms(rooms: Arc<Rooms>, ttl: Duration, mut shutdown: Shutdown) 
             _ = ticks.tick() => {
                 for name in rooms.expire_idle(ttl) {
                     tracing::info!(room = name, "room expired: empty for {ttl:?}");
+                    if let Some(cluster) = &cluster {
+                        // Everyone's view of it was empty too (remote streams and viewers count).
+                        if let Err(e) = cluster.delete_room(&name).await {
+                            tracing::warn!(room = name, "cluster: the expired room stays in the bucket: {e}");
+                        }
+                    }
                 }
             }
         }

@@ -30,8 +30,16 @@ pub struct ServeArgs {
     /// Do not open the public room 'demo' with its three built-in participants.
     #[arg(long)]
     no_demo: bool,
+    /// Join a cluster of nodes over NATS (nats://HOST:PORT; repeatable, for failover): rooms,
+    /// participants and viewers on any node (docs/cluster.md). Needs JetStream on the server.
+    #[arg(long, value_name = "URL")]
+    nats: Vec<String>,
+    /// This node's name in the cluster (letters, digits, '-', '_'; default: node-XXXXXXXX).
+    #[arg(long, value_name = "NAME", requires = "nats")]
+    node: Option<String>,
     /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, record_dir,
-    /// limits (docs/protocol.md lists the fields). Command-line options override it.
+    /// limits, cluster (docs/protocol.md and docs/cluster.md list the fields). Command-line
+    /// options override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
 }
@@ -61,6 +69,16 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     if args.no_demo {
         config.demo = false;
     }
+    if !args.nats.is_empty() || args.node.is_some() {
+        let cluster = config.cluster.get_or_insert_with(facecast_server::ClusterConfig::default);
+        if !args.nats.is_empty() {
+            cluster.nats = args.nats;
+        }
+        if let Some(node) = args.node {
+            cluster.node = Some(node);
+        }
+        config.check().map_err(|e| format!("--nats/--node: {e}"))?;
+    }
     // The face is loaded now, so that a bad folder stops the server before it listens; it is the
     // default model (the first of `models`), which the texture and frame viewer modes draw with.
     let face = face_arg::load_face(args.model.as_deref())?;
@@ -84,11 +102,15 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
     let record_dir = config.record_dir.clone();
+    let nats = config.cluster.as_ref().map(|c| c.nats.join(","));
     let runtime = super::runtime()?;
     runtime.block_on(async move {
         let server = Server::bind_with_faces(config, faces).await.map_err(|e| e.to_string())?;
         let addr = server.local_addr();
         outln!("facecast serving on http://{addr}/ (face: {face_label})");
+        if let Some(cluster) = server.cluster() {
+            outln!("node '{}' of the cluster at {}", cluster.node(), nats.as_deref().unwrap_or("?"));
+        }
         if let Some(dir) = &record_dir {
             outln!("recording publish sessions in {}", dir.display());
         }

@@ -45,7 +45,7 @@ pub async fn run(mut socket: WebSocket, app: Arc<AppState>, room: Arc<Room>, pee
         let message = format!("room {rn}: model '{model}': expected one of {}", models.join(", "));
         return refuse(socket, &app, ErrorCode::BadModel, message).await;
     }
-    let participant = match room.join_participant(&name, &model) {
+    let participant = match crate::cluster::join_participant(app.cluster.as_ref(), &room, &name, &model).await {
         Ok(p) => p,
         Err(e) => return refuse(socket, &app, e.code(), e.to_string()).await,
     };
