@@ -433,6 +433,28 @@ mod tests {
     }
 
     #[test]
+    fn a_cluster_needs_a_server_a_valid_node_name_and_sane_timing() {
+        let c = Config::from_json(r#"{"cluster": {"nats": ["nats://127.0.0.1:4222"], "node": "eu-1"}}"#).unwrap();
+        let cluster = c.cluster.unwrap();
+        assert_eq!((cluster.node.as_deref(), cluster.heartbeat_ms, cluster.node_timeout_ms), (Some("eu-1"), 500, 3000));
+        for (json, field) in [
+            (r#"{"cluster": {}}"#, "'cluster.nats'"),
+            (r#"{"cluster": {"nats": ["nats://h:1"], "node": "a.b"}}"#, "'cluster.node'"),
+            (
+                r#"{"cluster": {"nats": ["nats://h:1"], "heartbeat_ms": 500, "node_timeout_ms": 900}}"#,
+                "'cluster.node_timeout_ms'",
+            ),
+            (r#"{"cluster": {"nats": ["nats://h:1"], "tls_cert_file": "c.pem"}}"#, "'cluster.tls_cert_file'"),
+            (r#"{"cluster": {"nats": ["nats://h:1"], "user": "u"}}"#, "'cluster.user'"),
+        ] {
+            let e = Config::from_json(json).unwrap_err().to_string();
+            assert!(e.starts_with(field), "{json}: {e}");
+        }
+        let e = Config::from_json(r#"{"cluster": {"nats": ["nats://h:1"], "nodes": "a"}}"#).unwrap_err();
+        assert!(e.to_string().contains("nodes"), "{e}");
+    }
+
+    #[test]
     fn unknown_fields_and_zero_limits_are_refused() {
         let e = Config::from_json(r#"{"limits": {"max_fsp": 30}}"#).unwrap_err();
         assert!(e.to_string().contains("max_fsp"), "{e}");

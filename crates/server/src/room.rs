@@ -1113,6 +1113,50 @@ mod tests {
         assert_eq!(late_frames, (2..5).map(|n| frame(n, 100 + n as i32)).collect::<Vec<_>>());
     }
 
+    /// What a clustered room asked of the cluster.
+    #[derive(Debug, Default)]
+    struct Asked(Mutex<Vec<(StreamId, String)>>);
+
+    impl ClusterLink for Asked {
+        fn publish(&self, _: StreamId, _: u64, _: &Bytes) {}
+        fn request_key(&self, stream: StreamId, origin: &str) {
+            self.0.lock().unwrap().push((stream, origin.to_owned()));
+        }
+        fn released(&self, _: StreamId) {}
+        fn receivers_changed(&self, _: bool) {}
+    }
+
+    #[tokio::test]
+    async fn remote_packets_after_a_gap_wait_for_a_key_packet_and_early_ones_wait_for_the_join() {
+        let asked = Arc::new(Asked::default());
+        let limits = Limits { key_refresh_min_interval_ms: 0, ..Limits::default() };
+        let room = Arc::new(
+            Room::new("r".into(), TokenHash::of("j"), None, Arc::new(limits), Arc::default()).with_link(asked.clone()),
+        );
+        let viewer = room.join_viewer(ViewMode::Fap).unwrap();
+        let fps = FrameRate::per_second(25);
+        let mut origin = WireEncoder::new(fps, WireOptions::default()).unwrap();
+        let packets: Vec<Bytes> =
+            (0..6).map(|n| Bytes::from(data_frame(7, &origin.encode(&frame(n, n as i32)).unwrap()))).collect();
+        // Packet 0 (a key packet) comes before the roster says stream 7 joined: it is kept.
+        assert_eq!(room.relay_remote(7, 0, packets[0].clone()), Relayed::Unknown);
+        room.add_remote_stream(StreamInfo { stream: 7, name: "ada".into(), model: "default".into() }, "b", "x");
+        assert_eq!(room.relay_remote(7, 1, packets[1].clone()), Relayed::Forwarded);
+        // Packet 2 is lost: 3 and 4 are held back, and a key packet is asked of node b.
+        assert_eq!(room.relay_remote(7, 3, packets[3].clone()), Relayed::Gap);
+        assert_eq!(room.relay_remote(7, 4, packets[4].clone()), Relayed::Gap);
+        assert!(asked.0.lock().unwrap().contains(&(7, "b".to_owned())));
+        let mut key = WireEncoder::new(fps, WireOptions::default()).unwrap();
+        let key5 = Bytes::from(data_frame(7, &key.encode(&frame(5, 5)).unwrap()));
+        assert_eq!(room.relay_remote(7, 5, key5), Relayed::Forwarded);
+        // A packet whose tag is not its subject's stream is refused.
+        let wrong_tag = Bytes::from(data_frame(8, &key.encode(&frame(6, 6)).unwrap()));
+        assert_eq!(room.relay_remote(7, 6, wrong_tag), Relayed::Bad);
+        let items = take(viewer.queue()).await;
+        let got = decode_all(&items, &mut WireDecoder::new());
+        assert_eq!(got, vec![frame(0, 0), frame(1, 1), frame(5, 5)], "nothing decoded against a lost packet");
+    }
+
     #[tokio::test]
     async fn packets_dropped_counts_packets_not_overflows() {
         let room = room_with_queues(4);

@@ -34,8 +34,9 @@ pub struct ServeArgs {
     /// participants and viewers on any node (docs/cluster.md). Needs JetStream on the server.
     #[arg(long, value_name = "URL")]
     nats: Vec<String>,
-    /// This node's name in the cluster (letters, digits, '-', '_'; default: node-XXXXXXXX).
-    #[arg(long, value_name = "NAME", requires = "nats")]
+    /// This node's name in the cluster (letters, digits, '-', '_'; default: node-XXXXXXXX); with
+    /// --nats or the configuration file's cluster.
+    #[arg(long, value_name = "NAME")]
     node: Option<String>,
     /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, record_dir,
     /// limits, cluster (docs/protocol.md and docs/cluster.md list the fields). Command-line
