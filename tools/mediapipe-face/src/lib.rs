@@ -10,8 +10,11 @@
 //! - the triangles inside the inner-lip contour are dropped and a mouth cavity (a copy of the
 //!   contour 1 cm back, fanned to a centre 2 cm back, textured with a dark tile painted into the
 //!   texture's corner) shows when the lips part;
-//! - three positions no triangle uses: the pupils 3.5 / 3.6 (the centres of the eye contours; the
-//!   468-point mesh has no iris) and the neck pivot 7.1.
+//! - a position no triangle uses, the neck pivot 7.1;
+//! - an eyeball behind each eye (`tools/eyeballs`: a sphere cap sized from the eye's width, centred
+//!   on the eye contour's mean as far forward as the lids allow, its pole the pupil 3.5 / 3.6; the
+//!   468-point mesh has no iris), textured from a tile painted into the texture's bottom-right corner
+//!   with the photo's iris colour; the copies of the photo's eye are pushed behind it.
 #![forbid(unsafe_code)]
 
 pub use photo_peris::pb;
@@ -20,6 +23,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io;
 use std::path::Path;
 
+use glam::{DVec2, DVec3};
 use peri_engine::face::manifest::{HeadEntry, Manifest, PartEntry, RegionEntry, RigEntry};
 use peri_engine::{Face, Texture};
 
@@ -31,6 +35,14 @@ pub const PHOTO_FILE: &str = "astronaut.png";
 pub const TEXTURE_SIDE: u32 = 512;
 /// How many vertices MediaPipe's mesh has.
 pub const N: usize = 468;
+/// How far the copies of the photo's eye (inside each eye contour) are set back, cm.
+pub const EYE_SET_BACK: f64 = 0.15;
+/// The eyeballs' tile: its top-left pixel, in the texture's bottom-right corner (which the face's
+/// crop never reaches: checked).
+pub const EYE_TILE: (u32, u32) = (TEXTURE_SIDE - eyeballs::TILE, TEXTURE_SIDE - eyeballs::TILE);
+/// The brightest channel of the eyeballs' iris colour (its hue is the photo's; the photographed
+/// eyes lie in the brows' shadow, and the renderer shades the eyeball itself).
+pub const IRIS_BRIGHTNESS: f64 = 120.0;
 
 // Contours of the canonical mesh, as vertex indices (facts of MediaPipe's topology; each
 // consecutive pair is checked to be an edge of the mesh). "Left" is the face's own left, +x.
@@ -48,10 +60,11 @@ const BROW_UPPER: [[u32; 5]; 2] = [[300, 293, 334, 296, 336], [70, 63, 105, 66, 
 /// The nose's alar wings (outermost nostril points), left then right.
 const NOSE_WINGS: [u32; 2] = [358, 129];
 
-/// The FAPs this face animates: jaw, lips, lids (3–22), brows and cheeks (31–42), head (48–50),
-/// outer lips, nose, ears (51–68). Not 23–30 (no eyeballs, no pupils) nor 43–47 (no tongue).
+/// The FAPs this face animates: jaw, lips, lids (3–22), the eyeballs' turn (23–26) and pupils
+/// (29, 30), brows and cheeks (31–42), head (48–50), outer lips, nose, ears (51–68). Not the
+/// eyeballs' thrust (27, 28: the lids would have to follow) nor 43–47 (no tongue).
 pub fn animates() -> Vec<u8> {
-    (3..=22).chain(31..=42).chain(48..=50).chain(51..=68).collect()
+    (3..=26).chain(29..=42).chain(48..=50).chain(51..=68).collect()
 }
 
 /// FAPs confined to regions (the rest of `animates`, but for the rig's 3 and 48–50, are `skin`).
@@ -106,6 +119,8 @@ pub struct Generated {
     pub feature_points: BTreeMap<String, u32>,
     /// The photo's crop: left, top, side, pixels.
     pub crop: [u32; 3],
+    /// The eyeballs.
+    pub eyes: eyeballs::Eyeballs,
 }
 
 type V3 = [f64; 3];
@@ -295,7 +310,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     };
     // Inside the mouth and each eye: the same triangles on copies of the contour vertices, set back
     // (the photo's teeth 3 mm, its eyes 1.5 mm), which no FAP moves.
-    let loops: [(&[u32], f64); 3] = [(&mouth_loop, 0.3), (&eye_loops[0], 0.15), (&eye_loops[1], 0.15)];
+    let loops: [(&[u32], f64); 3] = [(&mouth_loop, 0.3), (&eye_loops[0], EYE_SET_BACK), (&eye_loops[1], EYE_SET_BACK)];
     let mut copies: [BTreeMap<u32, u32>; 3] = Default::default();
     let mut moved = [0; 3];
     for t in &tris {
@@ -352,20 +367,18 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
             out_tris.push(facing(t, &pos).map(|v| (v, if (v as usize) < N { ring[0] } else { v })));
         }
     }
-    // Pupils and the neck pivot.
-    for (k, name) in ["3.5", "3.6"].into_iter().enumerate() {
-        let lp = &eye_loops[k];
-        let c = [0, 1, 2].map(|a| lp.iter().map(|&v| p(v)[a]).sum::<f64>() / lp.len() as f64);
-        pos.push(c.map(|v| round(v, 3)));
-        let cu = [0, 1].map(|a| lp.iter().map(|&v| uv[v as usize][a]).sum::<f64>() / lp.len() as f64);
-        uv.push(cu.map(|v| round(v, 5)));
-        fp.insert(name.into(), (pos.len() - 1) as u32);
-    }
+    // The neck pivot, a position no triangle uses.
     let back = oval.iter().map(|&i| p(i)[2]).fold(f64::MAX, f64::min);
     let neck = [0.0, round(p(fp["9.15"])[1] - 3.0, 3), round(back - 4.0, 3)];
     pos.push(neck);
     uv.push(uv[fp["9.15"] as usize]);
     fp.insert("7.1".into(), (pos.len() - 1) as u32);
+    // Eyeballs (`tools/eyeballs`) behind the lids, centred on each eye contour's mean, their poles
+    // 3.5 / 3.6; the photo's eye (the copies inside the contour) pushed behind them.
+    let eyes = add_eyeballs(&mut pos, &mut uv, &mut out_tris, &mut texture, &eye_loops, &copies)?;
+    for (k, name) in ["3.5", "3.6"].into_iter().enumerate() {
+        fp.insert(name.into(), eyes.eyes[k].vertices[0]);
+    }
 
     // Regions and the rig.
     let lip_line = |x: f64| -> f64 {
@@ -412,7 +425,7 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     }
     let skin: Vec<u8> = animates()
         .into_iter()
-        .filter(|f| !matches!(f, 3 | 48..=50) && !REGION_FAPS.iter().any(|(_, fs)| fs.contains(f)))
+        .filter(|f| !matches!(f, 3 | 23..=26 | 29 | 30 | 48..=50) && !REGION_FAPS.iter().any(|(_, fs)| fs.contains(f)))
         .collect();
     let regions = vec![
         RegionEntry { name: "upper_lid_l".into(), faps: vec![19], vertices: lids[0][0].clone() },
@@ -423,12 +436,17 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         RegionEntry { name: "lower_lip".into(), faps: REGION_FAPS[5].1.to_vec(), vertices: lower_lip.clone() },
         RegionEntry { name: "skin".into(), faps: skin, vertices: (0..N as u32).collect() },
     ];
-    let f32s = |v: V3| v.map(|c| c as f32);
+    let f32s = |v: V3| v.map(|c| round(c, 3) as f32);
+    let eye = |e: &eyeballs::Eyeball| PartEntry { pivot: f32s(e.centre.to_array()), vertices: e.vertices.clone() };
     let hinge = [0.0, round(p(fp["9.15"])[1], 3), round(back - 1.0, 3)];
     let rig = RigEntry {
         jaw: Some(PartEntry { pivot: f32s(hinge), vertices: lower_lip }),
         head: Some(HeadEntry { pivot: f32s(neck), vertices: None }),
-        ..RigEntry::default()
+        eye_l: Some(eye(&eyes.eyes[0])),
+        eye_r: Some(eye(&eyes.eyes[1])),
+        pupil_l: eyes.eyes[0].pupil_positions.clone(),
+        pupil_r: eyes.eyes[1].pupil_positions.clone(),
+        tongue: Vec::new(),
     };
     // Photo PERIs: the expression frames warped onto the landmarks' places in this texture.
     let side = f64::from(TEXTURE_SIDE);
@@ -455,7 +473,8 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         description: "MediaPipe's canonical face mesh (468 vertices, Apache-2.0, npm @mediapipe/face_mesh \
                       0.4.1657299874) textured with NASA's public-domain astronaut portrait (scikit-image 0.26.0) \
                       through the portrait's 468 MediaPipe landmarks; eyes over a copy of their own photo, a mouth \
-                      cavity, no eyeballs, teeth or tongue. Made by tools/mediapipe-face."
+                      cavity, eyeballs behind the lids that turn (their texture painted by the program, the iris's \
+                      hue from the photo), no teeth or tongue. Made by tools/mediapipe-face."
             .into(),
         mesh: "mesh.obj".into(),
         texture: "texture.png".into(),
@@ -474,12 +493,88 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
     ];
     files.extend(peris.into_iter().flat_map(|b| b.files));
     files.sort_by(|a, b| a.0.cmp(&b.0));
-    let generated = Generated { files, feature_points: fp, crop };
+    let generated = Generated { files, feature_points: fp, crop, eyes };
     // It must load.
     let list: Vec<(&str, &[u8])> = generated.files.iter().map(|(p, b)| (p.as_str(), b.as_slice())).collect();
     let files = peri_engine::face::MemoryFiles { label: "generated:mediapipe", files: &list };
     Face::load(&files).map_err(|e| format!("the generated face does not load: {e}"))?;
     Ok(generated)
+}
+
+/// Adds an eyeball behind each eye contour (`eye_loops`, left then right): sized from the eye's
+/// width, centred on the contour's mean, as far forward as lets the photo's eye (`copies[1]`,
+/// `copies[2]`: the copies of the contour inside it) stay in front of the pole and every one of the
+/// 468 positions within its outline stay [`eyeballs::SKIN_MARGIN`] in front of it; pushes those
+/// copies behind it; paints its tile at [`EYE_TILE`] in the iris colour of the photo (the mean of
+/// the texture over each iris's ring outside the pupil, [`eyeballs::brightened`] to
+/// [`IRIS_BRIGHTNESS`]) and gives its corners their texture coordinates.
+fn add_eyeballs(
+    pos: &mut Vec<V3>,
+    uv: &mut Vec<[f64; 2]>,
+    tris: &mut Vec<[(u32, u32); 3]>,
+    texture: &mut Texture,
+    eye_loops: &[Vec<u32>; 2],
+    copies: &[BTreeMap<u32, u32>; 3],
+) -> Result<eyeballs::Eyeballs, String> {
+    let side = f64::from(TEXTURE_SIDE);
+    let (tx, ty) = EYE_TILE;
+    if uv[..N].iter().any(|t| t[0] * side > f64::from(tx) - 2.0 && (1.0 - t[1]) * side > f64::from(ty) - 2.0) {
+        return Err("the face reaches the eyeballs' tile".into());
+    }
+    let at = |v: u32| DVec3::from_array(pos[v as usize]);
+    let sites = [0, 1].map(|k| {
+        let lp = &eye_loops[k];
+        let mean = |a: usize| lp.iter().map(|&v| pos[v as usize][a]).sum::<f64>() / lp.len() as f64;
+        eyeballs::EyeSite {
+            centre: DVec3::new(round(mean(0), 3), round(mean(1), 3), mean(2)),
+            width: at(EYE_UPPER[k][0]).distance(at(EYE_UPPER[k][8])),
+            front_z: mean(2) - EYE_SET_BACK,
+            inside: copies[k + 1].values().copied().collect(),
+        }
+    });
+    // The iris colour: the photo over the ring between each pupil's and 0.8 × its iris's radius,
+    // about the contour's mean texture point (she looks into the camera).
+    let mut sum = [0.0f64; 3];
+    let pixels = texture.pixels();
+    for (k, site) in sites.iter().enumerate() {
+        let lp = &eye_loops[k];
+        let mean_uv = |a: usize| lp.iter().map(|&v| uv[v as usize][a]).sum::<f64>() / lp.len() as f64;
+        let (cx, cy) = (mean_uv(0) * side, (1.0 - mean_uv(1)) * side);
+        let (a, b) = (EYE_UPPER[k][0] as usize, EYE_UPPER[k][8] as usize);
+        let px_per_cm = (uv[a][0] - uv[b][0]).hypot(uv[a][1] - uv[b][1]) * side
+            / (pos[a][0] - pos[b][0]).hypot(pos[a][1] - pos[b][1]);
+        let iris = eyeballs::EYEBALL_RADIUS * site.width / eyeballs::TYPICAL_EYE_WIDTH * eyeballs::IRIS_PER_RADIUS;
+        let (inner, outer) = (iris / 3.0 * px_per_cm, 0.8 * iris * px_per_cm);
+        for y in (cy - outer).floor() as u32..=(cy + outer).ceil() as u32 {
+            for x in (cx - outer).floor() as u32..=(cx + outer).ceil() as u32 {
+                let d = (f64::from(x) + 0.5 - cx).hypot(f64::from(y) + 0.5 - cy);
+                if d >= inner && d <= outer {
+                    let c = pixels[(y * TEXTURE_SIDE + x) as usize];
+                    (0..3).for_each(|i| sum[i] += f64::from(c[i]));
+                }
+            }
+        }
+    }
+    let iris_rgb = eyeballs::brightened(sum, IRIS_BRIGHTNESS);
+    let mut p3: Vec<DVec3> = pos.iter().map(|&q| DVec3::from_array(q)).collect();
+    let mut added = Vec::new();
+    let skin: Vec<u32> = (0..N as u32).collect();
+    let eyes = eyeballs::add(&mut p3, &mut added, [&sites[0], &sites[1]], &skin, &BTreeSet::new(), iris_rgb);
+    *pos = p3.iter().map(|q| q.to_array().map(|c| round(c, 3))).collect();
+    // The tile, and the corners' places in it.
+    let mut pixels = texture.pixels().to_vec();
+    for y in 0..eyeballs::TILE {
+        for x in 0..eyeballs::TILE {
+            pixels[((ty + y) * TEXTURE_SIDE + tx + x) as usize] = eyeballs::tile_rgb(x, y, iris_rgb);
+        }
+    }
+    *texture = Texture::from_pixels(TEXTURE_SIDE, TEXTURE_SIDE, pixels).expect("the same size");
+    let mut uv2: Vec<DVec2> = uv.iter().map(|&t| DVec2::from_array(t)).collect();
+    eyeballs::place_uvs(&mut uv2, &mut added, &eyes, EYE_TILE, (TEXTURE_SIDE, TEXTURE_SIDE));
+    let old = uv.len();
+    uv.extend(uv2[old..].iter().map(|t| [round(t.x, 5), round(t.y, 5)]));
+    tris.extend(added);
+    Ok(eyes)
 }
 
 /// The index in `list` where `key` is largest (the first such).
@@ -613,8 +708,9 @@ fn resample(photo: &Texture, crop: [u32; 3], out: u32) -> Texture {
     Texture::from_pixels(out, out, pixels).expect("out × out pixels")
 }
 
-/// The OBJ: one texture coordinate per position (same index), triangles; the cavity walls' lip-edge
-/// corners use a cavity vertex's texture coordinate.
+/// The OBJ: one texture coordinate per position (same index) up to the eyeballs, triangles; the
+/// cavity walls' lip-edge corners use a cavity vertex's texture coordinate, the eyeballs' corners
+/// their places in the tile (after the others, shared by both eyes).
 fn obj_text(pos: &[V3], uv: &[[f64; 2]], tris: &[[(u32, u32); 3]]) -> String {
     let header = [
         "facecast mediapipe face: made by tools/mediapipe-face, do not edit by hand".to_string(),

@@ -41,6 +41,14 @@ fn main() -> ExitCode {
         println!("{:>9}  {}", bytes.len(), dir.join(path).display());
     }
     println!("crop of the photo: left {}, top {}, side {} px", generated.crop[0], generated.crop[1], generated.crop[2]);
+    for (side, e) in ["left", "right"].iter().zip(&generated.eyes.eyes) {
+        println!(
+            "{side} eyeball: centre ({:.3}, {:.3}, {:.3}), radius {:.3} cm, pole {:.3} cm behind the photo's eye, \
+             {} of its positions pushed behind it",
+            e.centre.x, e.centre.y, e.centre.z, e.radius, e.below_front, e.pushed
+        );
+    }
+    println!("iris colour {:?}", generated.eyes.iris_rgb);
     for (name, index) in &generated.feature_points {
         println!("{name:>5} -> {index}");
     }
