@@ -511,12 +511,34 @@ fn the_fixture_draws_on_every_committed_face() {
     assert!(n >= 3, "expected the james, mediapipe and synthetic faces, found {n}");
 }
 
-/// A gaze frame renders as one: on the embedded face, turning the eyeballs (FAP23–26, ±30 000 AU,
-/// about 17°) changes pixels in the two eyes only, and the dark of the iris and pupil moves the way
-/// the eyes turn (the face's own left is the image's right, down is down).
+/// A gaze frame renders as one: on each face (the embedded one, james, and the other two folders),
+/// turning the eyeballs (FAP23–26, ±30 000 AU, about 17°) changes pixels in the two eyes only, and
+/// the dark of the iris and pupil moves the way the eyes turn (the face's own left is the image's
+/// right, down is down).
 #[test]
 fn a_gaze_frame_moves_the_irises_and_nothing_else() {
-    let dir = temp_dir("gaze");
+    // Looking down tucks the iris under the lower lid (james's opening is 5 mm tall): what shows
+    // moves down by a fraction of a pixel at 512 px (0.44 and 2.45 measured).
+    gaze_moves_the_irises("james", None, 0.25);
+}
+
+#[test]
+fn a_gaze_frame_moves_the_irises_on_the_mediapipe_face() {
+    // Its eyeballs are tools/eyeballs', as james's; the iris shows 3.7 px lower (measured).
+    gaze_moves_the_irises("mediapipe", Some(&root().join("assets/faces/mediapipe")), 1.5);
+}
+
+#[test]
+fn a_gaze_frame_moves_the_irises_on_the_synthetic_face() {
+    // A wide-open eye: the iris shows 10 px lower (measured), 12 px to each side.
+    gaze_moves_the_irises("synthetic", Some(&root().join("assets/faces/synthetic")), 4.0);
+}
+
+/// Renders a neutral frame and three gazes (left, right, down) of `face` (`model`: its folder, or
+/// the embedded face) at 512 px and checks that each changes the two eyes only and moves the
+/// iris's dark the right way: at least 2 px sideways, `down_px` down.
+fn gaze_moves_the_irises(face: &str, model: Option<&Path>, down_px: f64) {
+    let dir = temp_dir(&format!("gaze-{face}"));
     let fap = dir.join("gaze.fap");
     let frames: [&[(u8, i32)]; 4] =
         [&[], &[(23, 30_000), (24, 30_000)], &[(23, -30_000), (24, -30_000)], &[(25, 30_000), (26, 30_000)]];
@@ -530,16 +552,13 @@ fn a_gaze_frame_moves_the_irises_and_nothing_else() {
     let size = 512u32;
     let render = |i: usize| {
         let png = dir.join(format!("gaze{i}.png"));
-        let o = ok(&[
-            "render",
-            fap.to_str().unwrap(),
-            "--frame",
-            &i.to_string(),
-            "--size",
-            &size.to_string(),
-            "--out",
-            png.to_str().unwrap(),
-        ]);
+        let (frame, size) = (i.to_string(), size.to_string());
+        let mut args = vec!["render", fap.to_str().unwrap(), "--frame", &frame, "--size", &size];
+        args.extend(["--out", png.to_str().unwrap()]);
+        if let Some(m) = model {
+            args.extend(["--model", m.to_str().unwrap()]);
+        }
+        let o = ok(&args);
         assert!(!stderr(&o).contains("does not animate"), "{}", stderr(&o));
         rgb(&png)
     };
@@ -556,9 +575,9 @@ fn a_gaze_frame_moves_the_irises_and_nothing_else() {
         }
     }
     for b in boxes {
-        assert!(b.0 <= b.2, "a gaze frame changes both eyes: {boxes:?}");
-        assert!(b.3 < size / 2 && b.1 > size / 5, "only the eyes change: {b:?}");
-        assert!(b.2 - b.0 < size / 4 && b.3 - b.1 < size / 10, "only the eyes change: {b:?}");
+        assert!(b.0 <= b.2, "{face}: a gaze frame changes both eyes: {boxes:?}");
+        assert!(b.3 < size / 2 && b.1 > size / 5, "{face}: only the eyes change: {b:?}");
+        assert!(b.2 - b.0 < size / 4 && b.3 - b.1 < size / 10, "{face}: only the eyes change: {b:?}");
     }
     // Where the iris and pupil went: the centroid of the pixels that became darker, less that of the
     // pixels that became lighter (where the sclera now shows), in each eye's box.
@@ -578,11 +597,10 @@ fn a_gaze_frame_moves_the_irises_and_nothing_else() {
     };
     for b in boxes {
         let (left, right, down) = (shift(&gazes[0], b), shift(&gazes[1], b), shift(&gazes[2], b));
-        assert!(left.0 > 2.0, "yaw to the face's left moves the iris to the image's right: {left:?}");
-        assert!(right.0 < -2.0, "yaw to the face's right moves it to the image's left: {right:?}");
-        // Looking down tucks the iris under the lower lid (the opening is 5 mm tall): what shows
-        // moves down by a fraction of a pixel at 512 px (0.44 and 2.45 measured).
-        assert!(down.1 > 0.25, "a downward pitch moves it down: {down:?}");
+        println!("{face}: eye box {b:?}, iris shift left {left:?}, right {right:?}, down {down:?}");
+        assert!(left.0 > 2.0, "{face}: yaw to the face's left moves the iris to the image's right: {left:?}");
+        assert!(right.0 < -2.0, "{face}: yaw to the face's right moves it to the image's left: {right:?}");
+        assert!(down.1 > down_px, "{face}: a downward pitch moves it down: {down:?}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
