@@ -4,14 +4,15 @@
 //! brow sliders and picks an expression as a person would; a second viewer — this test's own
 //! socket — sees the studio's stream change to exactly those values; the studio shows the peer;
 //! its recording downloads as a `.fap` file that parses and holds the change; a wrong token is
-//! refused on the page. Screenshots go to `target/browser-artifacts/studio/`. Without Chromium or
-//! node the test says SKIPPED and passes.
+//! refused on the page. Screenshots go to `target/browser-artifacts/studio/`. A second test turns
+//! the eyes of the other committed faces in the studio (`drive-gaze.mjs`). Without Chromium or
+//! node the tests say SKIPPED and pass.
 
 mod common;
 
 use std::time::Duration;
 
-use common::browser::{Driver, artifacts, chromium_or_skip, james_server};
+use common::browser::{Driver, artifacts, chromium_or_skip, face_server, james_server};
 use common::within;
 use facecast_client::{Event, ParticipantClient, ViewerClient};
 use facecast_server::Clip;
@@ -89,17 +90,8 @@ async fn the_studio_publishes_what_its_sliders_show() {
 
     // Sliders for every low-level FAP, and the studio's own face drawn.
     assert_eq!(result["sliders"], 66);
-    // A gaze frame turns the eyes in the browser as in the engine (tests/render.rs): the face's
-    // own left is the image's right; each eye changes, and nothing much else.
-    let gaze = &result["gaze"];
-    println!("gaze: {gaze}");
-    for (look, sign) in [("left", 1.0), ("right", -1.0)] {
-        for eye in gaze[look].as_array().unwrap() {
-            let changed = eye["changed"].as_u64().unwrap();
-            assert!(changed > 20 && changed < gaze["pixels"].as_u64().unwrap() / 50, "{look}: {eye}");
-            assert!(sign * eye["shift"].as_f64().unwrap() > 1.0, "looking {look}, the iris moves: {eye}");
-        }
-    }
+    // A gaze frame turns the eyes in the browser as in the engine (tests/render.rs).
+    assert_the_eyes_turn("james", &result["gaze"]);
     assert!(result["ownPixels"].as_u64().unwrap() > 20_000, "the studio's face: {}", result["ownPixels"]);
     assert_eq!(
         result["slid"],
@@ -129,4 +121,44 @@ async fn the_studio_publishes_what_its_sliders_show() {
     peer_task.abort();
     viewer.close().await;
     server.stop().await;
+}
+
+/// What `gaze.mjs` measured shows a gaze: the face's own left is the image's right; each eye
+/// changes, and nothing much else.
+fn assert_the_eyes_turn(face: &str, gaze: &serde_json::Value) {
+    println!("{face}: gaze {gaze}");
+    for (look, sign) in [("left", 1.0), ("right", -1.0)] {
+        for eye in gaze[look].as_array().unwrap() {
+            let changed = eye["changed"].as_u64().unwrap();
+            assert!(changed > 20 && changed < gaze["pixels"].as_u64().unwrap() / 50, "{face}: {look}: {eye}");
+            assert!(sign * eye["shift"].as_f64().unwrap() > 1.0, "{face}: looking {look}, the iris moves: {eye}");
+        }
+    }
+}
+
+/// The other committed faces' eyeballs turn in the browser too (`drive-gaze.mjs`: the studio's own
+/// face, FAP23/24 at ±30 000), each served as the default face. Screenshots go to
+/// `target/browser-artifacts/gaze-NAME/`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_studio_turns_the_eyes_of_every_face() {
+    let chromium = match chromium_or_skip() {
+        Ok(path) => path,
+        Err(skipped) => return println!("{skipped}"),
+    };
+    for face in ["mediapipe", "synthetic"] {
+        let room = format!("gaze-{face}");
+        let (server, _, token) = face_server(face, &room).await;
+        let out = artifacts(&format!("gaze-{face}"));
+        let driver = Driver::spawn(
+            "drive-gaze.mjs",
+            &[chromium.as_os_str(), server.url.as_ref(), room.as_ref(), token.as_ref(), out.as_os_str()],
+        );
+        let line = tokio::task::block_in_place(|| driver.next_line("its result"));
+        let result = tokio::task::block_in_place(|| driver.result(&line));
+        assert_eq!(result["errors"], serde_json::json!([]), "{face}: the page reported errors");
+        assert!(result["ownPixels"].as_u64().unwrap() > 20_000, "{face}: the studio's face: {}", result["ownPixels"]);
+        assert_the_eyes_turn(face, &result["gaze"]);
+        assert!(out.join("gaze.png").is_file());
+        server.stop().await;
+    }
 }

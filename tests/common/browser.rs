@@ -38,7 +38,12 @@ pub fn chromium_or_skip() -> Result<PathBuf, &'static str> {
 /// the repository), no demo room, and a public room `room`: the server, the face and the room's
 /// join token.
 pub async fn james_server(room: &str) -> (TestServer, Arc<Face>, String) {
-    let face = Arc::new(Face::load_dir(repo().join("assets/faces/james")).unwrap());
+    face_server("james", room).await
+}
+
+/// [`james_server`] with the committed face folder `assets/faces/NAME` as the default face.
+pub async fn face_server(name: &str, room: &str) -> (TestServer, Arc<Face>, String) {
+    let face = Arc::new(Face::load_dir(repo().join("assets/faces").join(name)).unwrap());
     let config = Config { bind: "127.0.0.1:0".parse().unwrap(), demo: false, ..Config::default() };
     let server =
         TestServer::run(Server::bind_with_faces(config, Faces::single("default", face.clone())).await.unwrap());
