@@ -90,7 +90,11 @@ pub fn text(f: &Facts<'_>) -> String {
          opening is an eyeball (a sphere of radius {} cm, {} positions, `rig.eye_l` / `rig.eye_r` about its \
          centre) with sclera, iris and pupil in the texture's eye tile; its front pole is 3.5 / 3.6 and the \
          pole with the first ring is `rig.pupil_l` / `rig.pupil_r`. A margin strip joins each lid edge to \
-         the eyeball, so the lids have a thickness.\n",
+         the eyeball, so the lids have a thickness. FAP23–26 turn each eyeball about its centre and the \
+         lids stay; FAP29/30 scale the pupil. `tests/render.rs` and, in the browser, \
+         `tests/browser_studio.rs` check that a gaze frame moves the iris the way the eyes turn. The \
+         eyeballs are part of the head's design (the lids are shaped over the same spheres), where the \
+         scanned and the MediaPipe faces, which have none, get theirs from `tools/eyeballs`.\n",
         1.4,
         design::EYE_R,
         f.built.eyes[0].len()
