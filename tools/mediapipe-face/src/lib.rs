@@ -67,7 +67,8 @@ pub fn animates() -> Vec<u8> {
     (3..=26).chain(29..=42).chain(48..=50).chain(51..=68).collect()
 }
 
-/// FAPs confined to regions (the rest of `animates`, but for the rig's 3 and 48–50, are `skin`).
+/// FAPs confined to regions (the rest of `animates`, but for the rig's 3, 23–26, 29, 30 and 48–50,
+/// are `skin`).
 const REGION_FAPS: [(&str, &[u8]); 6] = [
     ("upper_lid_l", &[19]),
     ("lower_lid_l", &[21]),
@@ -472,9 +473,9 @@ pub fn generate(src: &Sources) -> Result<Generated, String> {
         name: "mediapipe".into(),
         description: "MediaPipe's canonical face mesh (468 vertices, Apache-2.0, npm @mediapipe/face_mesh \
                       0.4.1657299874) textured with NASA's public-domain astronaut portrait (scikit-image 0.26.0) \
-                      through the portrait's 468 MediaPipe landmarks; eyes over a copy of their own photo, a mouth \
-                      cavity, eyeballs behind the lids that turn (their texture painted by the program, the iris's \
-                      hue from the photo), no teeth or tongue. Made by tools/mediapipe-face."
+                      through the portrait's 468 MediaPipe landmarks; lids over eyeballs that turn (their texture \
+                      painted by the program, the iris's hue from the photo; the photo's eye shows toward the \
+                      corners), a mouth cavity over the photo's teeth, no tongue. Made by tools/mediapipe-face."
             .into(),
         mesh: "mesh.obj".into(),
         texture: "texture.png".into(),
