@@ -9,7 +9,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use facecast_client::http::{create_room, request, request_with_token};
-use facecast_client::{ClientError, Event, ParticipantClient, ViewerClient};
+use facecast_client::{ClientError, Event, ParticipantClient, ViewSettings, ViewerClient};
+use facecast_protocol::ViewMode;
 use facecast_server::Clip;
 use fap_codec::{FapFrame, FrameRate};
 
@@ -69,16 +70,24 @@ async fn next_frame(viewer: &mut ViewerClient, stream: u32) -> Option<(FapFrame,
     }
 }
 
-/// `send` into node A, `view --out` from node B: `fap diff` finds them identical; a wrong token
-/// is refused on both; names and `max_participants_per_room` hold across nodes.
+/// `send` into node A, `view --out` from node B: `fap diff` finds them identical, and only A
+/// records the stream; a wrong token is refused on both; names and `max_participants_per_room`
+/// hold across nodes.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stream_sent_to_one_node_is_viewed_identically_on_another() {
     let Some(binary) = nats_or_skip("cluster") else { return };
     let dir = temp_dir("relay");
     let nats = Nats::start(binary, &dir).await;
     let config = config_with(r#"{"max_fps": 100000, "max_participants_per_room": 2}"#);
-    let a = start_node(&nats, "a", &dir, &config).await;
-    let b = start_node(&nats, "b", &dir, &config).await;
+    let recorded = |node: &str| {
+        let folder = dir.join(format!("rec-{node}"));
+        std::fs::create_dir_all(&folder).unwrap();
+        let field = serde_json::to_string(&folder).unwrap();
+        (config.replacen('{', &format!("{{\"record_dir\": {field}, "), 1), folder)
+    };
+    let ((config_a, rec_a), (config_b, rec_b)) = (recorded("a"), recorded("b"));
+    let a = start_node(&nats, "a", &dir, &config_a).await;
+    let b = start_node(&nats, "b", &dir, &config_b).await;
     let room = create_room(&a.url, Some("relay.1"), false).await.unwrap();
     until_listed(&b, "relay.1").await;
 
@@ -118,6 +127,18 @@ async fn a_stream_sent_to_one_node_is_viewed_identically_on_another() {
     assert!(viewed.status.success(), "{}", String::from_utf8_lossy(&viewed.stdout));
     let diff = facecast().args(["fap", "diff"]).arg(&source).arg(&out).output().unwrap();
     assert_eq!(diff.status.code(), Some(0), "relayed with differences:\n{}", String::from_utf8_lossy(&diff.stdout));
+    // The stream is recorded by the node it was published on, and by no other.
+    let sender_files = |folder: &PathBuf| {
+        let names = std::fs::read_dir(folder).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap());
+        names.filter(|n| n.contains("--sender--")).count()
+    };
+    within("A's recording of sender", async {
+        while sender_files(&rec_a) == 0 {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    assert_eq!((sender_files(&rec_a), sender_files(&rec_b)), (1, 0));
 
     // Two participants is the room's limit, counted over both nodes.
     let cleo = ParticipantClient::connect(&a.url, "relay.1", "cleo", &room.token, None, FPS).await.unwrap();
@@ -128,7 +149,8 @@ async fn a_stream_sent_to_one_node_is_viewed_identically_on_another() {
 }
 
 /// A viewer joining node B while a participant publishes on node A gets a key packet of the
-/// current state at once, then follows the stream; deleting the room on B closes A's sockets.
+/// current state at once, then follows the stream; a `frame` viewer on B gets B's drawings of
+/// it; deleting the room on B closes A's sockets.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_late_viewer_on_another_node_starts_at_a_key_packet_and_deletes_reach_every_node() {
     let Some(binary) = nats_or_skip("cluster") else { return };
@@ -166,6 +188,20 @@ async fn a_late_viewer_on_another_node_starts_at_a_key_packet_and_deletes_reach_
         assert_eq!(frame, frames[frame.number as usize], "frame {} relayed wrong", frame.number);
         last = frame.number;
     }
+    // The rendered modes draw remote streams too, on the viewer's own node.
+    let settings = ViewSettings { mode: ViewMode::Frame, size: Some(64), ..ViewSettings::default() };
+    let mut drawn = ViewerClient::connect_with(&b.url, "late", None, &settings).await.unwrap();
+    let image = within("B draws ada's frames", async {
+        loop {
+            match drawn.next_event().await {
+                Some(Event::Image(image)) if image.stream == ada_id => return image,
+                Some(_) => {}
+                None => panic!("the frame viewer ended"),
+            }
+        }
+    })
+    .await;
+    assert!(image.frame > first.number && image.rect == [0, 0, 64, 64], "{:?}", (image.frame, image.rect));
     let (status, body) = request_with_token(&b.url, "DELETE", "/api/rooms/late", "", Some(&room.token)).await.unwrap();
     assert_eq!(status, 204, "{body}");
     let mut ada = within("the publisher stops", publisher).await.unwrap();
