@@ -162,7 +162,11 @@ fn deform_vector() -> (Vec<u8>, String) {
     let rest = &model.mesh.positions;
     let mut frames = Vec::new();
     let mut smile = FapFrame::default();
-    for (n, v) in [(4u8, -80), (5, 60), (12, 150), (13, 140), (31, 200), (32, 180), (53, 90), (59, 120)] {
+    // 4 and 51, 12 and 59 share the lips; 53 has no partner here, and 54's partner 7 is carried at 0.
+    for (n, v) in [(4u8, -80), (5, 60), (12, 150), (13, 140), (31, 200), (32, 180), (51, -60), (53, 90), (59, 120)] {
+        smile.set(n, v);
+    }
+    for (n, v) in [(7u8, 0), (54, 70)] {
         smile.set(n, v);
     }
     frames.push(smile);

@@ -146,7 +146,85 @@ export function parseBasis(bytes) {
     };
   }
   if (r.pos !== bytes.length) throw new BasisError(r.pos, `expected the end, found ${bytes.length - r.pos} more bytes`);
+  lipWeights(fap);
   return { positions: P, fap, jaw, head, eyes, pupils, tongue };
+}
+
+/** The inner and outer lip FAPs that move the same part of the lips (the engine's `LIP_PAIRS`). */
+export const LIP_PAIRS = [4, 5, 6, 7, 8, 9, 10, 11, 12, 13].map((n) => [n, n + 47]);
+
+/** The axis a lip FAP shares along (§4.2): 0 for the stretches 6, 7, 53, 54, 1 for the others. */
+export function lipAxis(n) {
+  if (n === 6 || n === 7 || n === 53 || n === 54) return 0;
+  if ((n >= 4 && n <= 13) || (n >= 51 && n <= 60)) return 1;
+  return -1;
+}
+
+const length3 = (x, y, z) => f(Math.sqrt(f(f(f(x * x) + f(y * y)) + f(z * z))));
+
+/**
+ * §4.2's lip weights (the engine's `lip_weights`): for a lip FAP with entries, `fap[n].weight[k]`
+ * is entry k's length over the FAP's longest, and `fap[n].anchor` the position of its (first)
+ * longest entry; null and -1 otherwise.
+ */
+function lipWeights(fap) {
+  for (let n = 1; n <= 68; n++) {
+    fap[n].weight = null;
+    fap[n].anchor = -1;
+    if (lipAxis(n) < 0) continue;
+    const { index, delta } = fap[n];
+    const lengths = new Float32Array(index.length);
+    let longest = 0;
+    for (let k = 0; k < index.length; k++) {
+      lengths[k] = length3(delta[3 * k], delta[3 * k + 1], delta[3 * k + 2]);
+      if (lengths[k] > longest) {
+        longest = lengths[k];
+        fap[n].anchor = index[k];
+      }
+    }
+    if (longest > 0) fap[n].weight = lengths.map((l) => f(l / longest));
+    else fap[n].anchor = -1;
+  }
+}
+
+/**
+ * `E(i) / S(i)` per axis over the frame's active lip FAPs (§4.2), a Float32Array per axis, or
+ * null for an axis with fewer than two of them. `active(n)`: the frame carries n, non-zero.
+ */
+function lipScale(basis, active, count) {
+  const lips = [];
+  for (let n = 1; n <= 68; n++) {
+    if (active(n) && lipAxis(n) >= 0 && basis.fap[n].anchor >= 0) {
+      lips.push([lipAxis(n), basis.fap[n].anchor, n]);
+    }
+  }
+  lips.sort((a, b) => a[0] - b[0] || a[1] - b[1] || a[2] - b[2]);
+  return [0, 1].map((axis) => {
+    const group = lips.filter((l) => l[0] === axis);
+    if (group.length < 2) return null;
+    const sum = new Float32Array(count);
+    const reach = new Float32Array(count);
+    const most = new Float32Array(count);
+    group.forEach(([, anchor, n], k) => {
+      const { index, weight } = basis.fap[n];
+      for (let j = 0; j < index.length; j++) {
+        const i = index[j];
+        if (i >= count) continue;
+        sum[i] = sum[i] + weight[j];
+        most[i] = Math.max(most[i], weight[j]);
+      }
+      if (k + 1 < group.length && group[k + 1][1] === anchor) return;
+      for (const [, a, m] of group.slice(0, k + 1)) {
+        if (a !== anchor) continue;
+        for (const i of basis.fap[m].index) {
+          if (i >= count) continue;
+          reach[i] = reach[i] + most[i];
+          most[i] = 0;
+        }
+      }
+    });
+    return sum.map((s, i) => (s > 0 ? f(Math.min(reach[i], 1) / s) : 1));
+  });
 }
 
 // ---- §4.1 high-level FAPs: facecast's profiles (crates/peri-engine/src/deform/high_level.rs) ----
@@ -273,18 +351,22 @@ export function deform(basis, rest, frame, out) {
   const { mask, values } = effectiveFrame(frame);
   out.set(rest);
   const value = (n) => (mask[n] ? f(values[n]) : 0);
-  // §4.2 the translational blend.
+  // §4.2 the translational blend; the active lip FAPs share the positions they reach together.
+  const active = (n) => !!mask[n] && translational(n) && values[n] !== 0;
+  const scale = lipScale(basis, active, out.length / 3);
   for (let n = 3; n <= 68; n++) {
-    if (!mask[n] || !translational(n)) continue;
+    if (!active(n)) continue;
     const v = f(values[n]);
-    if (v === 0) continue;
     const { index, delta } = basis.fap[n];
+    const s = lipAxis(n) >= 0 ? scale[lipAxis(n)] : null;
     for (let k = 0; k < index.length; k++) {
       const i = 3 * index[k];
       if (i + 2 >= out.length) continue;
-      out[i] = out[i] + f(delta[3 * k] * v);
-      out[i + 1] = out[i + 1] + f(delta[3 * k + 1] * v);
-      out[i + 2] = out[i + 2] + f(delta[3 * k + 2] * v);
+      let [dx, dy, dz] = [f(delta[3 * k] * v), f(delta[3 * k + 1] * v), f(delta[3 * k + 2] * v)];
+      if (s) [dx, dy, dz] = [f(dx * s[index[k]]), f(dy * s[index[k]]), f(dz * s[index[k]])];
+      out[i] = out[i] + dx;
+      out[i + 1] = out[i + 1] + dy;
+      out[i + 2] = out[i + 2] + dz;
     }
   }
   // §4.3 the jaw.

@@ -65,3 +65,40 @@ test("the animated part of a frame keeps only the FAPs the face animates (Player
   assert.deepEqual([part.values[3], part.values[23], part.values[31]], [120, 0, 80]);
   assert.equal(frame.mask[23], 1, "the frame itself is left alone");
 });
+
+/** A basis of `P` positions whose FAP blocks are `blocks[n] = [[i, dx, dy, dz], …]`, and no rig. */
+function basisOf(P, blocks) {
+  const parts = [];
+  const u32 = (v) => parts.push(new Uint8Array(new Uint32Array([v]).buffer));
+  const f32 = (v) => parts.push(new Uint8Array(new Float32Array([v]).buffer));
+  parts.push(Uint8Array.from([0x46, 0x43, 0x44, 0x42, 1, 0, 0, 0]));
+  u32(P);
+  for (let n = 1; n <= 68; n++) {
+    const entries = blocks[n] ?? [];
+    u32(entries.length);
+    for (const [i, ...d] of entries) {
+      u32(i);
+      d.forEach(f32);
+    }
+  }
+  parts.push(new Uint8Array(7));
+  return parseBasis(Uint8Array.from(parts.flatMap((p) => [...p])));
+}
+
+test("a lip pair on one vertex moves it by the mean of its values, a zero partner takes no weight", () => {
+  // FAP6 and FAP53 both reach positions 0 and 1 alike; FAP53 alone reaches position 2.
+  const basis = basisOf(3, {
+    6: [[0, 0.5, 0, 0], [1, 0.25, 0, 0]],
+    53: [[0, 0.5, 0, 0], [1, 0.25, 0, 0], [2, 0.5, 0, 0]],
+  });
+  const run = (faps) => {
+    const frame = frameOf({ mask: faps.map(([n]) => n), values: faps.map(([, v]) => v) });
+    return Array.from(deform(basis, new Float32Array(9), frame, new Float32Array(9)));
+  };
+  const x = (out) => [out[0], out[3], out[6]];
+  assert.deepEqual(x(run([[6, 200]])), [100, 50, 0]);
+  assert.deepEqual(x(run([[6, 200], [53, 200]])), [100, 50, 100], "not 200, 100: their mean");
+  assert.deepEqual(x(run([[6, 300], [53, 100]])), [100, 50, 50]);
+  assert.deepEqual(x(run([[6, 200], [53, 0]])), [100, 50, 0], "a partner at 0 takes no weight");
+  assert.deepEqual(x(run([[6, 0], [53, 200]])), [100, 50, 100]);
+});

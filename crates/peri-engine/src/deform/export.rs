@@ -14,7 +14,7 @@ use std::fmt;
 
 use glam::{Vec2, Vec3};
 
-use super::{DeformationBasis, Jaw, Pupil, Tongue, translational};
+use super::{DeformationBasis, Jaw, Pupil, Tongue, lip_weights, translational};
 use fap_codec::FAP_COUNT;
 
 /// The first four bytes of a basis.
@@ -270,7 +270,8 @@ impl DeformationBasis {
         if r.at != bytes.len() {
             return Err(BasisError::TrailingBytes { offset: r.at, count: bytes.len() - r.at });
         }
-        Ok(DeformationBasis { position_count: r.positions, entries, jaw, head, eyes, pupils, tongue })
+        let lips = lip_weights(&entries);
+        Ok(DeformationBasis { position_count: r.positions, entries, lips, jaw, head, eyes, pupils, tongue })
     }
 }
 

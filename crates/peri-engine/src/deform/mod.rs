@@ -26,6 +26,15 @@
 //! outer points the end point's weight stays 1. Away from the line the weight falls off by a raised
 //! cosine of the distance to it, over the group's radius.
 //!
+//! **Cheeks** rise with the lip corners where the face defines that side's cheek point (5.3 left,
+//! 5.4 right): the raise-corner FAPs (12 and 59 left, 13 and 60 right) reach along the segment from
+//! the corner (the FAP's feature point) to the cheek point, with a weight that falls linearly from 1
+//! at the corner to [`CHEEK_SHARE`] at the cheek point, and away from the segment by a raised cosine
+//! of the distance to it, over the FAP's radius (beyond the cheek point the segment's end holds). A
+//! position takes the larger of this weight and the plain raised cosine around the corner, so the
+//! lips move as before and a smile's pull runs up the cheek to under the eye, as the zygomatic
+//! muscle's does. A region still bounds what the FAP moves.
+//!
 //! Rotations come after the blend, from a [`Rig`]: `open_jaw` (FAP3) turns the jaw region about the
 //! jaw pivot by the angle that lowers the chin (2.1) by `value × MNS`, and the head FAPs (48 pitch,
 //! 49 yaw, 50 roll; AU = 1e-5 rad) turn the head region about the neck pivot, as `Ry(yaw) · Rx(pitch)
@@ -52,6 +61,31 @@
 //! it). Each position moves by `(r / r₀ − 1) · o`, `o` its rest x–y offset from the centre: a
 //! scaling about the centre that also holds where the blend has carried the pupil.
 //!
+//! **The lips share their positions.** The lip FAPs ([`LIP_PAIRS`]: the inner contour's FAP4–13
+//! and the outer contour's FAP51–60) move overlapping parts of the same lips, and on many faces
+//! the same positions: a lip corner is often one vertex for both contours (2.4 = 8.3), and the
+//! falloffs of neighbouring contour points (2.7, 2.2, 2.6 along the upper lip) overlap. Streams from
+//! trackers and other players send all of them, with close values, so adding their displacements
+//! moves a lip by a multiple of what the frame says (a laughing frame raised james's upper lip by
+//! 1.7 cm for FAP4 = −420, 0.83 cm, and pulled his corners twice as far as FAP6 said) and squeezes
+//! the lip where one contour's falloff meets the other's. Instead, per frame, the active lip FAPs
+//! (non-zero values) along one axis (the stretches 6, 7, 53, 54 along x, the others along y) share
+//! each position `i` they reach:
+//!
+//! - `wₙ(i)` is FAP `n`'s weight there, its entry's length over the longest of its entries (the
+//!   falloff, 1 at the feature point), and `S(i) = Σ wₙ(i)`;
+//! - FAPs whose longest entries lie on the same position (their feature points are one vertex, as
+//!   the corners' 2.4 and 8.3 on james) form one **anchor**; `E(i) = min(1, Σ_anchors max wₙ(i))`
+//!   is how far the position follows the lips at all;
+//! - each of their displacements at `i` is scaled by `E(i) / S(i)`.
+//!
+//! So a position moves by the values' mean, weighted by the falloffs, times `E`: one FAP alone moves
+//! every position in full (`E = S = w`); two FAPs on one vertex move it by their mean, and every
+//! position by that mean times their common falloff, not by their sum; a lip raised at all its
+//! contour points by one value rises by that value everywhere between them (`E = 1`), so it keeps
+//! its thickness. The weights and anchors depend only on the basis and are computed once
+//! ([`lip_weights`]).
+//!
 //! The order of operations is: FAP1 and FAP2 become low-level values first ([`high_level`]:
 //! facecast's viseme and expression profiles), with the frame's FAP3–68 on top; then the
 //! translational blend; the jaw; the tongue roll; the pupils; the eyeballs (which carry the pupils,
@@ -77,6 +111,60 @@ pub use export::BasisError;
 /// and 48–50 (head); FAP1 and FAP2 become low-level values before the blend.
 pub fn translational(n: u8) -> bool {
     (3..=FAP_COUNT as u8).contains(&n) && !matches!(n, 3 | 23..=26 | 29 | 30 | 47..=50)
+}
+
+/// The inner and outer lip FAPs that move the same part of the lips: (inner, outer), FAP4–13 with
+/// FAP51–60 (each pair shares its unit and its direction). All twenty are the lip FAPs that share
+/// positions (see the module doc).
+pub const LIP_PAIRS: [(u8, u8); 10] =
+    [(4, 51), (5, 52), (6, 53), (7, 54), (8, 55), (9, 56), (10, 57), (11, 58), (12, 59), (13, 60)];
+
+/// The axis a lip FAP moves along, for sharing: 0 (x) for the corners' stretches, 1 (y) for the
+/// others; `None` for a FAP that is not a lip FAP.
+pub fn lip_axis(n: u8) -> Option<usize> {
+    match n {
+        6 | 7 | 53 | 54 => Some(0),
+        4..=13 | 51..=60 => Some(1),
+        _ => None,
+    }
+}
+
+/// `|d|`, summed in the order the basis format writes (`(x·x + y·y) + z·z`, then the square root), so
+/// that the browser's reader computes the same weights bit for bit.
+fn length(d: Vec3) -> f32 {
+    (d.x * d.x + d.y * d.y + d.z * d.z).sqrt()
+}
+
+/// The lip FAPs' weights and anchors (see the module doc), by FAP number − 1.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LipWeights {
+    /// The weight of each entry, in order: its length over the longest of the FAP's entries. Empty
+    /// for the other FAPs and for a lip FAP without entries.
+    pub weights: Vec<Vec<f32>>,
+    /// The position of the FAP's longest entry (the first of the longest), its anchor; `u32::MAX`
+    /// where `weights` is empty.
+    pub anchors: Vec<u32>,
+}
+
+/// The [`LipWeights`] of a basis's entries.
+pub fn lip_weights(entries: &[Vec<(u32, Vec3)>]) -> LipWeights {
+    let mut out = LipWeights { weights: vec![Vec::new(); entries.len()], anchors: vec![u32::MAX; entries.len()] };
+    for (k, list) in entries.iter().enumerate() {
+        if u8::try_from(k + 1).ok().and_then(lip_axis).is_none() {
+            continue;
+        }
+        let (mut anchor, mut longest) = (u32::MAX, 0.0f32);
+        for &(i, d) in list {
+            if length(d) > longest {
+                (anchor, longest) = (i, length(d));
+            }
+        }
+        if longest > 0.0 {
+            out.weights[k] = list.iter().map(|&(_, d)| length(d) / longest).collect();
+            out.anchors[k] = anchor;
+        }
+    }
+    out
 }
 
 /// The falloff radius of FAP `n`, in model units: a fraction of a neutral-face distance, chosen per
@@ -188,6 +276,44 @@ impl Brow {
     }
 }
 
+/// The share of a lip corner's rise that the cheek point above it takes (see the module doc): a
+/// broad smile that lifts the corner a centimetre lifts the cheek under the eye by about 4 mm.
+pub const CHEEK_SHARE: f32 = 0.4;
+
+/// The cheek point a raise-corner FAP draws up with it: 5.3 for 12 and 59, 5.4 for 13 and 60.
+fn cheek_point(n: u8, model: &FaceModel) -> Option<Vec3> {
+    match n {
+        12 | 59 => model.point(FeaturePoint::new(5, 3)),
+        13 | 60 => model.point(FeaturePoint::new(5, 4)),
+        _ => None,
+    }
+}
+
+/// The falloff of a raise-corner FAP toward its cheek (see the module doc).
+#[derive(Clone, Copy, Debug)]
+struct CornerCheek {
+    corner: Vec3,
+    cheek: Vec3,
+    rho: f32,
+}
+
+impl CornerCheek {
+    /// The distance from `p` to the segment and how far along it `p` lies (0 corner, 1 cheek).
+    fn along(&self, p: Vec3) -> (f32, f32) {
+        let ab = self.cheek - self.corner;
+        let t = ((p - self.corner).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+        (p.distance(self.corner + ab * t), t)
+    }
+
+    fn weight(&self, p: Vec3) -> f32 {
+        let (d, t) = self.along(p);
+        if d >= self.rho {
+            return 0.0;
+        }
+        (1.0 - (1.0 - CHEEK_SHARE) * t) * 0.5 * (1.0 + (std::f32::consts::PI * d / self.rho).cos())
+    }
+}
+
 /// Positions each FAP may move, by FAP number; a FAP without an entry may move any position within
 /// its radius.
 pub type RegionMap = BTreeMap<u8, Vec<u32>>;
@@ -257,6 +383,8 @@ pub struct DeformationBasis {
     position_count: u32,
     /// Per FAP number − 1: `(position, displacement per unit of FAP value)`.
     entries: Vec<Vec<(u32, Vec3)>>,
+    /// [`lip_weights`] of `entries`.
+    lips: LipWeights,
     jaw: Option<Jaw>,
     head: Option<(Vec3, Option<Vec<u32>>)>,
     eyes: [Option<(Vec3, Vec<u32>)>; 2],
@@ -288,13 +416,15 @@ impl DeformationBasis {
             let lid =
                 eyelid_corners(n, model).map(|corners| Eyelid::new(n, centre, corners, fapu.irisd as f32 * 1024.0));
             let brow = brow_points(n, model).map(|(points, which)| Brow { points, which, rho: rho.max(1e-6) });
+            let cheek = cheek_point(n, model).map(|cheek| CornerCheek { corner: centre, cheek, rho: rho.max(1e-6) });
             let mut reach = |i: u32, p: Vec3| {
                 let w = match (&lid, &brow) {
                     (Some(lid), _) => lid.weight(p),
                     (None, Some(brow)) => brow.weight(p),
                     (None, None) => {
                         let d = p.distance(centre);
-                        if d < rho { 0.5 * (1.0 + (std::f32::consts::PI * d / rho).cos()) } else { 0.0 }
+                        let w = if d < rho { 0.5 * (1.0 + (std::f32::consts::PI * d / rho).cos()) } else { 0.0 };
+                        cheek.map_or(w, |c| w.max(c.weight(p)))
                     }
                 };
                 if w > 0.0 {
@@ -359,7 +489,57 @@ impl DeformationBasis {
             }
             Some(Tongue { tip, body, left, right })
         };
-        Ok(DeformationBasis { position_count, entries, jaw, head, eyes, pupils, tongue })
+        let lips = lip_weights(&entries);
+        Ok(DeformationBasis { position_count, entries, lips, jaw, head, eyes, pupils, tongue })
+    }
+
+    /// `E(i) / S(i)` per axis (see the module doc) over the frame's active lip FAPs, per position;
+    /// empty for an axis with fewer than two active lip FAPs (the scale is then 1). Sums run over the
+    /// FAPs in the order of (axis, anchor, FAP number), and within a FAP over its entries in order.
+    fn lip_scale(&self, frame: &FapFrame, active: &impl Fn(u8) -> bool, count: usize) -> [Vec<f32>; 2] {
+        let mut lips: Vec<(usize, u32, u8)> = frame
+            .mask
+            .iter()
+            .filter(|&n| active(n))
+            .filter_map(|n| {
+                let anchor = *self.lips.anchors.get(usize::from(n) - 1)?;
+                Some((lip_axis(n)?, anchor, n)).filter(|_| anchor != u32::MAX)
+            })
+            .collect();
+        lips.sort_unstable();
+        let mut out = [Vec::new(), Vec::new()];
+        for (axis, scale) in out.iter_mut().enumerate() {
+            let group: Vec<(u32, u8)> = lips.iter().filter(|l| l.0 == axis).map(|l| (l.1, l.2)).collect();
+            if group.len() < 2 {
+                continue;
+            }
+            let (mut sum, mut reach, mut most) = (vec![0f32; count], vec![0f32; count], vec![0f32; count]);
+            for (k, &(anchor, n)) in group.iter().enumerate() {
+                let pairs = || self.entries(n).iter().zip(&self.lips.weights[usize::from(n) - 1]);
+                for (&(i, _), &w) in pairs() {
+                    if let (Some(s), Some(m)) = (sum.get_mut(i as usize), most.get_mut(i as usize)) {
+                        *s += w;
+                        *m = m.max(w);
+                    }
+                }
+                // The anchor ends: its largest weights join E.
+                if group.get(k + 1).is_none_or(|next| next.0 != anchor) {
+                    for &(a, m) in &group[..=k] {
+                        if a != anchor {
+                            continue;
+                        }
+                        for &(i, _) in self.entries(m) {
+                            if let (Some(e), Some(x)) = (reach.get_mut(i as usize), most.get_mut(i as usize)) {
+                                *e += *x;
+                                *x = 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+            *scale = sum.iter().zip(&reach).map(|(&s, &e)| if s > 0.0 { e.min(1.0) / s } else { 1.0 }).collect();
+        }
+        out
     }
 
     /// How many positions the model has (the basis names no position at or beyond this).
@@ -373,20 +553,25 @@ impl DeformationBasis {
     }
 
     /// `out = rest + Σ value(n) · basis(n)` over the frame's translational FAPs (FAP1/FAP2 turned
-    /// into their profiles first), then the jaw, the tongue roll, the pupils, the eyeballs and the
-    /// head. `out` is resized to `rest`.
+    /// into their profiles first; the active lip FAPs share the positions they reach together: see
+    /// the module doc), then the jaw, the tongue roll, the pupils, the eyeballs and the head. `out`
+    /// is resized to `rest`.
     pub fn deform(&self, rest: &[Vec3], frame: &FapFrame, out: &mut Vec<Vec3>) {
         let frame = &high_level::effective_frame(frame);
         out.clear();
         out.extend_from_slice(rest);
-        for n in frame.mask.iter().filter(|&n| translational(n)) {
+        let active = |n: u8| translational(n) && frame.get(n).is_some_and(|v| v != 0);
+        let scale = self.lip_scale(frame, &active, rest.len());
+        for n in frame.mask.iter().filter(|&n| active(n)) {
             let value = frame.values[usize::from(n) - 1] as f32;
-            if value == 0.0 {
-                continue;
-            }
+            let scale = lip_axis(n).map_or(&[][..], |axis| scale[axis].as_slice());
             for &(i, d) in self.entries(n) {
+                let mut step = d * value;
+                if let Some(&f) = scale.get(i as usize) {
+                    step = Vec3::new(step.x * f, step.y * f, step.z * f);
+                }
                 if let Some(p) = out.get_mut(i as usize) {
-                    *p += d * value;
+                    *p += step;
                 }
             }
         }

@@ -44,12 +44,15 @@ fn every_translational_fap_moves_its_feature_point_by_value_times_fapu_along_its
                 "FAP{n} {}: moved {moved}, want {want}",
                 info.name
             );
-            // Nothing beyond the radius moves (for a brow raise, the radius around its brow's line).
+            // Nothing beyond the radius moves (for a brow raise, the radius around its brow's line;
+            // for a corner raise, around the segment from the corner to its cheek point).
             let rho = radius(n, &fapu);
             let centre = model.mesh.positions[i];
-            let brow = brow_points(n, &model).map(|(points, _)| points);
-            let distance = |p: Vec3| match brow {
-                Some(b) => (0..2)
+            let line = brow_points(n, &model)
+                .map(|(points, _)| points.to_vec())
+                .or_else(|| cheek_point(n, &model).map(|cheek| vec![centre, cheek]));
+            let distance = |p: Vec3| match &line {
+                Some(b) => (0..b.len() - 1)
                     .map(|k| {
                         let ab = b[k + 1] - b[k];
                         let t = ((p - b[k]).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
@@ -432,4 +435,147 @@ fn the_three_brow_raises_sum_to_one_along_the_brow_and_fall_off_away_from_it() {
     let above = points[1] + Vec3::Y * (rho / 2.0);
     assert!((brows[1].weight(above) - 0.5).abs() < 0.05, "{}", brows[1].weight(above));
     assert_eq!(brows[1].weight(points[1] + Vec3::Y * rho * 1.01), 0.0);
+}
+
+/// The flat face with its inner lip corners on the outer ones (2.4 = 8.3, 2.5 = 8.4), as on a face
+/// whose lips are one surface with a cut: the corner FAP pairs then have the very same entries.
+fn shared_corners() -> FaceModel {
+    let mut model = face();
+    for (inner, outer) in [(4u8, 3u8), (5, 4)] {
+        let i = model.feature_points[&FeaturePoint::new(8, outer)];
+        model.feature_points.insert(FeaturePoint::new(2, inner), i);
+    }
+    model
+}
+
+fn deformed(basis: &DeformationBasis, model: &FaceModel, faps: &[(u8, i32)]) -> Vec<Vec3> {
+    let mut frame = FapFrame::default();
+    for &(n, v) in faps {
+        frame.set(n, v);
+    }
+    let mut out = Vec::new();
+    basis.deform(&model.mesh.positions, &frame, &mut out);
+    out
+}
+
+#[test]
+fn an_inner_and_outer_corner_on_one_vertex_move_it_by_their_mean_not_their_sum() {
+    let model = shared_corners();
+    let fapu = model.fapu().unwrap();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let corner = at(&model, 8, 3);
+    for ((inner, outer), unit) in [((6u8, 53u8), Vec3::X * fapu.mw as f32), ((12, 59), Vec3::Y * fapu.mns as f32)] {
+        let alone = deformed(&basis, &model, &[(inner, 200)]);
+        let moved = alone[corner] - rest[corner];
+        assert!((moved - unit * 200.0).length() < 1e-5, "FAP{inner} alone: {moved}");
+        let outer_alone = deformed(&basis, &model, &[(outer, 200)]);
+        assert_eq!(moved_all(rest, &alone), moved_all(rest, &outer_alone), "the pair's entries are the same here");
+        // Both at 200, as trackers send them: the corner goes 200, not 400, and so does every
+        // position both reach.
+        let both = deformed(&basis, &model, &[(inner, 200), (outer, 200)]);
+        for (k, (a, b)) in alone.iter().zip(&both).enumerate() {
+            assert!((*a - *b).length() < 1e-5, "FAP{inner}+FAP{outer} at 200: position {k} {a} vs {b}");
+        }
+        // Different values: their mean.
+        let mixed = deformed(&basis, &model, &[(inner, 300), (outer, 100)]);
+        let moved = mixed[corner] - rest[corner];
+        assert!((moved - unit * 200.0).length() < 1e-5, "FAP{inner} 300 + FAP{outer} 100: {moved}");
+        // A partner that is carried at 0, or absent, takes no weight.
+        let zero = deformed(&basis, &model, &[(inner, 200), (outer, 0)]);
+        assert_eq!(zero, alone, "FAP{outer} = 0 must not halve FAP{inner}");
+        let zero = deformed(&basis, &model, &[(inner, 0), (outer, 200)]);
+        assert_eq!(zero, outer_alone, "FAP{inner} = 0 must not halve FAP{outer}");
+    }
+}
+
+fn moved_all(rest: &[Vec3], out: &[Vec3]) -> Vec<Vec3> {
+    rest.iter().zip(out).map(|(a, b)| *b - *a).collect()
+}
+
+#[test]
+fn distinct_inner_and_outer_contours_blend_by_their_falloffs_where_both_reach() {
+    // On the flat face 2.2 and 8.1 are 0.6 apart: FAP4's and FAP51's falloffs overlap.
+    let model = face();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let mns = model.fapu().unwrap().mns as f32;
+    let (da, db) = (
+        moved_all(rest, &deformed(&basis, &model, &[(4, -300)])),
+        moved_all(rest, &deformed(&basis, &model, &[(51, -300)])),
+    );
+    let both = moved_all(rest, &deformed(&basis, &model, &[(4, -300), (51, -300)]));
+    let mut shared = 0;
+    for (k, ((a, b), got)) in da.iter().zip(&db).zip(&both).enumerate() {
+        // Each FAP's weight here: its displacement over the full 300 MNS. Two anchors: E = min(1, S).
+        let (wa, wb) = (a.length() / (300.0 * mns), b.length() / (300.0 * mns));
+        if wa + wb > 1.0 {
+            shared += 1;
+        }
+        let want = (*a + *b) / (wa + wb).max(1.0);
+        assert!((*got - want).length() < 1e-5, "position {k}: moved {got}, want {want}");
+    }
+    assert!(shared > 10, "the falloffs overlap past 1 ({shared} positions)");
+    // So the inner lip's middle rises by FAP4's 300 MNS, not by nearly twice as much.
+    let lip = at(&model, 2, 2);
+    assert!((both[lip].y / mns - 300.0).abs() < 1e-2, "{}", both[lip].y / mns);
+}
+
+#[test]
+fn a_lip_raised_at_all_its_contour_points_rises_by_the_value_and_keeps_its_thickness() {
+    // The upper lip's three inner points (2.7, 2.2, 2.6) and three outer ones (8.6, 8.1, 8.5), all
+    // raised by 250 MNS, as a tracker sends a lifted upper lip.
+    let model = face();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let mns = model.fapu().unwrap().mns as f32;
+    let faps: Vec<(u8, i32)> = [4u8, 8, 9, 51, 55, 56].map(|n| (n, -250)).to_vec();
+    let out = deformed(&basis, &model, &faps);
+    for (g, i) in [(2u8, 2u8), (2, 6), (2, 7), (8, 1), (8, 5), (8, 6)] {
+        let k = at(&model, g, i);
+        let rise = (out[k].y - rest[k].y) / mns;
+        assert!((rise - 250.0).abs() < 0.05, "{g}.{i} rose {rise} MNS, want 250");
+    }
+    let thickness = |ps: &[Vec3]| ps[at(&model, 8, 1)].y - ps[at(&model, 2, 2)].y;
+    assert!((thickness(&out) - thickness(rest)).abs() < 1e-4, "{} -> {}", thickness(rest), thickness(&out));
+}
+
+#[test]
+fn lip_weights_survive_the_bytes() {
+    let model = shared_corners();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
+    let back = DeformationBasis::from_bytes(&basis.to_bytes()).unwrap();
+    assert_eq!(back, basis);
+    assert_eq!(
+        deformed(&back, &model, &[(6, 120), (53, 80), (4, -200), (51, -150)]),
+        deformed(&basis, &model, &[(6, 120), (53, 80), (4, -200), (51, -150)])
+    );
+}
+
+#[test]
+fn a_raised_lip_corner_lifts_its_cheek_by_the_cheek_share_and_not_the_other_cheek() {
+    let model = face();
+    let basis = DeformationBasis::new(&model, &RegionMap::new(), &Rig::default()).unwrap();
+    let rest = &model.mesh.positions;
+    let mns = model.fapu().unwrap().mns as f32;
+    for (n, own, other) in [(12u8, (5, 3), (5, 4)), (59, (5, 3), (5, 4)), (13, (5, 4), (5, 3)), (60, (5, 4), (5, 3))] {
+        let corner = rest[model.feature_points[&FAP_TABLE[usize::from(n) - 1].feature_points[0]] as usize];
+        let cheek = rest[at(&model, own.0, own.1)];
+        assert!(
+            corner.distance(cheek) > radius(n, &model.fapu().unwrap()),
+            "the cheek lies beyond the corner's radius"
+        );
+        let out = deformed(&basis, &model, &[(n, 300)]);
+        let rise = |p: (u8, u8)| {
+            let i = at(&model, p.0, p.1);
+            (out[i].y - rest[i].y) / (300.0 * mns)
+        };
+        assert!((rise(own) - CHEEK_SHARE).abs() < 1e-4, "FAP{n}: cheek {own:?} rose {}", rise(own));
+        assert_eq!(rise(other), 0.0, "FAP{n}: the other cheek stays");
+        // Halfway up, the rise lies between the corner's and the cheek's.
+        let half = (corner + cheek) * 0.5;
+        let k = rest.iter().enumerate().min_by(|a, b| a.1.distance(half).total_cmp(&b.1.distance(half))).unwrap().0;
+        let r = (out[k].y - rest[k].y) / (300.0 * mns);
+        assert!(r > CHEEK_SHARE * 0.9 && r < 1.0, "FAP{n}: halfway rose {r}");
+    }
 }

@@ -5,7 +5,7 @@
 use fap_codec::{Expression, FapFrame, Viseme};
 use glam::{Vec2, Vec3};
 
-use super::super::{DeformationBasis, Jaw, Pupil, RegionMap, Rig, Tongue, translational};
+use super::super::{DeformationBasis, Jaw, Pupil, RegionMap, Rig, Tongue, lip_weights, translational};
 use super::{BasisError, MAGIC};
 use crate::model::synthetic::flat_face;
 
@@ -107,7 +107,7 @@ impl Lcg {
 
 fn made_up(rng: &mut Lcg) -> DeformationBasis {
     let positions = 1 + rng.below(500);
-    let entries = (1..=68u8)
+    let entries: Vec<Vec<(u32, Vec3)>> = (1..=68u8)
         .map(|n| {
             let count = if translational(n) && rng.chance() { rng.below(8) } else { 0 };
             (0..count).map(|_| (rng.below(positions), rng.vec3())).collect()
@@ -144,7 +144,8 @@ fn made_up(rng: &mut Lcg) -> DeformationBasis {
         left: rng.indices(positions),
         right: rng.indices(positions),
     });
-    DeformationBasis { position_count: positions, entries, jaw, head, eyes, pupils, tongue }
+    let lips = lip_weights(&entries);
+    DeformationBasis { position_count: positions, entries, lips, jaw, head, eyes, pupils, tongue }
 }
 
 #[test]
@@ -292,6 +293,7 @@ fn the_worked_example_of_the_specification() {
     entries[3] = vec![(2u32, Vec3::new(0.0, -0.0009765625, 0.0))];
     let basis = DeformationBasis {
         position_count: 3,
+        lips: lip_weights(&entries),
         entries,
         jaw: None,
         head: None,
