@@ -74,6 +74,7 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
           at their edge midpoints, neighbours in two or three so no edge is left half split; the eyes get a second \
           pass (2.4 × 1.1 cm). New positions and texture coordinates are the midpoints, so the shape does not change; \
           the lids and lips just get rows to move.\n\n";
+    let cheek = format!("{:.0} %", peri_engine::deform::CHEEK_SHARE * 100.0);
     s += &format!(
         "**The mouth cut.** The lips of the scan are closed and one surface. The cut runs along mesh edges (shortest \
          paths) from the outer lip corner 48 through the positions nearest the midpoints of the inner-lip pairs \
@@ -91,7 +92,14 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
          winding: the renderer culls back faces, and lip FAPs fold the strips over). The upper teeth, upper \
          and back rows stay with the head; the lower teeth and the lower row turn with the jaw. The lip \
          corners' FAPs (6, 7, 12, 13, 53, 54, 59, 60) are confined to region `corners` (the skin, the lips \
-         and the cavity's rows), so a smile never drags the teeth.\n\n\
+         and the cavity's rows), so a smile never drags the teeth. The region holds the whole skin because a \
+         raised corner lifts the cheek too: the engine carries FAP12/59 (13/60) up along the line from the \
+         corner to the cheek point 5.3 (5.4) under the eye, which rises by {cheek} of the corner's rise (`deform` \
+         module doc). The cut makes the inner and outer corners one vertex (2.4 = 8.3, 2.5 = 8.4), and the \
+         contour points of each lip lie closer than their falloffs reach: the engine shares such positions \
+         between the active lip FAPs (their falloff-weighted mean, not their sum), so a stream that sends both \
+         contours, as trackers and Xface do, moves the corners as far as it says and the lips keep their \
+         thickness.\n\n\
          **Painted mouth (synthetic part).** The inside of the mouth is painted by the program, not \
          photographed: the cavity strip runs from the lips' moist inside (pink-red) through the fold behind \
          the teeth to the throat (near black), darker toward the corners, where the cheeks shade the mouth; \
@@ -189,8 +197,9 @@ pub(crate) fn text(b: &Built, m: &Manifest, parsed: &Mesh, peris: &[photo_peris:
     s += "\n`upper_lip`: positions between the corners (0.3 cm beyond), above the cut up to 85 % of the way to the \
           nose base, plus the cut's upper copies and the cavity's upper and back rows. `lower_lip`: below the cut \
           down to 70 % of the way to the chin, plus the lower copies and the cavity's lower row. `skin`: everything \
-          but the eye openings and the cavity, for the brow, cheek and nose FAPs. The other FAPs (jaw thrust and \
-          shift, lip corners, chin) may move any position within their radius.\n\n";
+          but the eye openings and the cavity, for the brow, cheek and nose FAPs (FAP39–42 puff and lift the cheeks \
+          about 5.1–5.4 over 0.35 ES0). `corners`: the skin, the lips and the cavity's rows, for the lip corners. \
+          The other FAPs (jaw thrust and shift, chin) may move any position within their radius.\n\n";
     let _ = (REGION_FAPS, SKIN_FAPS);
     let na: Vec<String> = NOT_ANIMATED.iter().map(|f| f.to_string()).collect();
     s += &format!(

@@ -242,3 +242,47 @@ fn a_smile_leaves_the_teeth_and_the_teeth_are_painted() {
     assert!(bright > 150, "{bright} bright crown pixels across the front teeth");
     assert!(gaps >= 5, "{gaps} gaps between the front teeth");
 }
+
+#[test]
+fn a_laughing_frame_moves_the_lips_as_far_as_it_says_keeps_their_thickness_and_lifts_the_cheeks() {
+    // docs/figures/laugh.fap: a webcam track of a broad laugh, inner and outer contours both sent.
+    let face = Face::load_dir(committed()).expect("the committed face loads");
+    let basis = face.basis().expect("a basis");
+    let fapu = face.model.fapu().expect("FAPU");
+    let rest = face.model.mesh.positions.clone();
+    let mut frame = FapFrame::default();
+    let inner = [(4u8, -420), (5, -194), (6, 272), (7, 231), (8, -459), (9, -475), (10, -108), (11, -87), (12, 448)];
+    for (n, v) in inner.into_iter().chain([(13, 491)]) {
+        frame.set(n, v);
+    }
+    for (n, v) in [(51u8, -420), (52, -194), (53, 290), (54, 290), (55, -459), (56, -475), (57, -108)] {
+        frame.set(n, v);
+    }
+    for (n, v) in [(58u8, -87), (59, 500), (60, 500)] {
+        frame.set(n, v);
+    }
+    let mut out = Vec::new();
+    basis.deform(&rest, &frame, &mut out);
+    let moved = |g: u8, i: u8| point(&face, &out, g, i) - point(&face, &rest, g, i);
+    let (mw, mns) = (fapu.mw as f32, fapu.mns as f32);
+    // The left corner (2.4 = 8.3, one vertex) goes out by the mean of FAP6 and FAP53, not their sum.
+    let out_l = moved(8, 3).x / mw;
+    assert!((out_l - 281.0).abs() < 1.0, "the left corner went out {out_l} MW, FAP6 272 and FAP53 290");
+    let up_l = moved(8, 3).y / mns;
+    assert!((up_l - 474.0).abs() < 30.0, "the left corner rose {up_l} MNS, FAP12 448 and FAP59 500");
+    // The upper lip's middle rises about as far as its contour FAPs say (420–475 MNS), not twice.
+    let up = moved(2, 2).y / mns;
+    assert!((420.0..=480.0).contains(&up), "2.2 rose {up} MNS");
+    // Each lip keeps its thickness (outer contour point to inner) within 15 %.
+    for (outer, inner) in [((8, 1), (2, 2)), ((8, 2), (2, 3)), ((8, 5), (2, 6)), ((8, 6), (2, 7))] {
+        let t = |ps: &[glam::Vec3]| point(&face, ps, outer.0, outer.1).distance(point(&face, ps, inner.0, inner.1));
+        let ratio = t(&out) / t(&rest);
+        assert!((0.85..1.15).contains(&ratio), "{outer:?}–{inner:?}: thickness ×{ratio}");
+    }
+    // The cheeks under the eyes rise with the corners, by the engine's share; the lower lids stay.
+    for (cheek, corner, lid) in [((5, 3), (8, 3), (3, 3)), ((5, 4), (8, 4), (3, 4))] {
+        let share = moved(cheek.0, cheek.1).y / moved(corner.0, corner.1).y;
+        assert!((0.3..0.5).contains(&share), "{cheek:?} rose ×{share} of its corner");
+        assert_eq!(moved(lid.0, lid.1), glam::Vec3::ZERO, "the lower lid {lid:?} stays");
+    }
+}
