@@ -138,8 +138,10 @@ export async function openPage(browser, width, height, { newWindow = false } = {
     },
     /** A mouse event at page coordinates (`type`: mousePressed, mouseMoved, mouseReleased). */
     mouse: (type, x, y) => send("Input.dispatchMouseEvent", { type, x, y, button: "left", buttons: type === "mouseReleased" ? 0 : 1, clickCount: 1 }),
-    async screenshot() {
-      return Buffer.from((await send("Page.captureScreenshot", { format: "png" })).data, "base64");
+    /** A PNG of the page, or of `clip` (`{x, y, width, height}` in CSS pixels) alone. */
+    async screenshot(clip = null) {
+      const params = { format: "png", ...(clip ? { clip: { ...clip, scale: 1 } } : {}) };
+      return Buffer.from((await send("Page.captureScreenshot", params)).data, "base64");
     },
   };
 }

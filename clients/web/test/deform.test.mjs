@@ -66,7 +66,7 @@ test("the animated part of a frame keeps only the FAPs the face animates (Player
   assert.equal(frame.mask[23], 1, "the frame itself is left alone");
 });
 
-/** A basis of `P` positions whose FAP blocks are `blocks[n] = [[i, dx, dy, dz], …]`, and no rig. */
+/** A basis of `P` positions, FAP blocks `blocks[n] = [[i, dx, dy, dz], …]`, no rig. */
 function basisOf(P, blocks) {
   const parts = [];
   const u32 = (v) => parts.push(new Uint8Array(new Uint32Array([v]).buffer));
@@ -85,7 +85,7 @@ function basisOf(P, blocks) {
   return parseBasis(Uint8Array.from(parts.flatMap((p) => [...p])));
 }
 
-test("a lip pair on one vertex moves it by the mean of its values, a zero partner takes no weight", () => {
+test("a lip pair on one vertex moves it by its mean; a zero partner takes no weight", () => {
   // FAP6 and FAP53 both reach positions 0 and 1 alike; FAP53 alone reaches position 2.
   const basis = basisOf(3, {
     6: [[0, 0.5, 0, 0], [1, 0.25, 0, 0]],
