@@ -39,6 +39,9 @@ pub trait ClusterLink: fmt::Debug + Send + Sync {
     fn publish(&self, stream: StreamId, seq: u64, data: &Bytes);
     /// Asks the node `origin`, where `stream` is published, for a key packet soon.
     fn request_key(&self, stream: StreamId, origin: &str);
+    /// A local stream ended after `packets` packets: the other nodes are told on its subject,
+    /// after its last packet.
+    fn ended(&self, stream: StreamId, packets: u64);
     /// A local participant left: its roster entry goes.
     fn released(&self, stream: StreamId);
     /// Whether the room has local receivers now (the node subscribes to it only while it has).
@@ -46,8 +49,12 @@ pub trait ClusterLink: fmt::Debug + Send + Sync {
 }
 
 /// A stream published on another node of the cluster: its packets arrive from NATS in order,
-/// numbered; they are decoded here (for late joiners' key packets and for renderers) and
-/// forwarded as they came, or not at all until the next key packet after a gap.
+/// numbered, and are forwarded as they came, or not at all until the next key packet after a gap.
+/// They are decoded here only when needed: at once while a renderer watches the stream,
+/// otherwise when a receiver joins (for its key packet). Until then they wait in `pending`, the
+/// packets since the decoder's state; when `pending` would pass [`REMOTE_PENDING`] it is dropped
+/// and the stream's node asked for a key packet, from which the state starts again. So a node
+/// that only forwards decodes nothing but a key packet now and then.
 #[derive(Debug)]
 struct Remote {
     /// The node it is published on.
@@ -59,6 +66,42 @@ struct Remote {
     next_seq: Option<u64>,
     /// Whether the packets so far follow on from a key packet without a gap.
     synced: bool,
+    /// The data frames forwarded since the decoder's state, not decoded yet.
+    pending: Vec<Bytes>,
+    /// Whether the decoder's state is lost (`pending` overflowed) until the next key packet.
+    stale: bool,
+    /// When a key packet was asked of the stream's node, until one comes.
+    key_asked: Option<Instant>,
+    /// Since when the roster no longer lists it, while its end has not come on its subject.
+    leaving_since: Option<Instant>,
+}
+
+/// How long a node waits for the key packet it asked for before asking again.
+pub const KEY_REQUEST_RETRY: Duration = Duration::from_millis(500);
+
+/// The most packets of a remote stream kept undecoded: 10 s at 25 fps. The origin's encoder
+/// sends a key packet every 250 frames, so this is reached only by a stream without them.
+const REMOTE_PENDING: usize = 256;
+
+impl Remote {
+    /// Decodes the pending packets: the last frame and the rate, if there is a state to decode
+    /// from. A packet that does not decode loses the state (until the next key packet).
+    fn catch_up(&mut self) -> Option<(FapFrame, Option<FrameRate>)> {
+        let mut last = None;
+        for data in self.pending.drain(..) {
+            if self.stale {
+                break;
+            }
+            let decoded =
+                facecast_protocol::split_data_frame(&data).ok().and_then(|(_, p)| self.decoder.decode(p).ok());
+            match decoded {
+                Some(frame) => last = Some(frame),
+                None => self.stale = true,
+            }
+        }
+        self.pending.clear();
+        last.map(|frame| (frame, self.decoder.fps()))
+    }
 }
 
 /// What [`Room::relay_remote`] did with a packet from another node.
@@ -208,6 +251,7 @@ struct Stream {
 
 impl Stream {
     fn joiner_key(&mut self) -> Option<Bytes> {
+        self.catch_up_remote();
         let frame = self.last_frame?;
         if let Some((number, bytes)) = &self.joiner_key
             && *number == frame.number
@@ -222,6 +266,26 @@ impl Stream {
         Some(bytes)
     }
 
+    /// A remote stream's pending packets decoded into its last frame.
+    fn catch_up_remote(&mut self) {
+        let Some(remote) = &mut self.remote else { return };
+        if remote.stale {
+            // No state to make a joiner's key packet from until the next key packet.
+            self.last_frame = None;
+            return;
+        }
+        if let Some((frame, fps)) = remote.catch_up() {
+            self.last_frame = Some(frame);
+            self.fps = fps.or(self.fps);
+            if let Some(fps) = self.fps {
+                self.latest.send_replace(Some((frame, fps)));
+            }
+        }
+        if remote.stale {
+            self.last_frame = None;
+        }
+    }
+
     fn force_key(&mut self) {
         if let Some(e) = &mut self.encoder {
             e.request_key();
@@ -230,8 +294,14 @@ impl Stream {
 
     /// A key packet soon: made here for a local stream, asked of its node for a remote one.
     fn ask_key(&mut self, link: Option<&Arc<dyn ClusterLink>>) {
-        match (&self.remote, link) {
-            (Some(remote), Some(link)) => link.request_key(self.info.stream, &remote.node),
+        match (&mut self.remote, link) {
+            (Some(remote), Some(link)) => {
+                // One request outstanding at a time: the key packet it brings serves everyone.
+                if remote.key_asked.is_none_or(|t| t.elapsed() >= KEY_REQUEST_RETRY) {
+                    remote.key_asked = Some(Instant::now());
+                    link.request_key(self.info.stream, &remote.node);
+                }
+            }
             (Some(_), None) => {}
             (None, _) => self.force_key(),
         }
@@ -281,7 +351,13 @@ struct RoomState {
     /// Packets of remote streams this node has not been told of yet: a stream's first packets
     /// may come before the roster's news of its joining. Replayed when it joins; bounded.
     early: BTreeMap<StreamId, EarlyPackets>,
+    /// Remote streams that ended here (ids are never reused in a room), so that a roster that
+    /// still lists one does not bring it back; the most recent [`ENDED_KEPT`].
+    ended: std::collections::BTreeSet<StreamId>,
 }
+
+/// Ended remote stream ids a room remembers.
+const ENDED_KEPT: usize = 4096;
 
 /// A remote stream's packets that came before the stream did.
 #[derive(Debug)]
@@ -564,12 +640,8 @@ impl Room {
             }
             // A remote stream with nothing decoded yet starts this receiver at its next key.
             queue.await_key(stream.info.stream);
-            if remote {
-                // Joiners come in crowds: one request per interval reaches the stream's node.
-                ask_key_at_most(stream, JOINER_KEY_INTERVAL, self.link.as_ref());
-            } else {
-                stream.force_key();
-            }
+            // Joiners come in crowds: a remote stream has one request outstanding at a time.
+            stream.ask_key(self.link.as_ref());
         }
         let id = s.next_receiver;
         s.next_receiver += 1;
@@ -715,7 +787,7 @@ impl Room {
     pub fn add_remote_stream(&self, info: StreamInfo, node: &str, boot: &str) {
         let mut s = self.lock();
         let id = info.stream;
-        if s.streams.contains_key(&id) {
+        if s.streams.contains_key(&id) || s.ended.contains(&id) {
             return;
         }
         s.broadcast_control(&ServerMessage::Joined(info.clone()), None);
@@ -723,6 +795,10 @@ impl Room {
             node: node.to_owned(),
             boot: boot.to_owned(),
             decoder: fap_codec::wire::WireDecoder::new(),
+            pending: Vec::new(),
+            stale: false,
+            key_asked: None,
+            leaving_since: None,
             next_seq: None,
             synced: false,
         };
@@ -734,20 +810,55 @@ impl Room {
         s.streams.insert(id, stream);
         s.empty_since = None;
         self.stream_set.send_modify(|v| *v += 1);
-        drop(s);
+        // Under the same lock, so that no later packet overtakes them.
         for (seq, data) in early.map(|e| e.packets).unwrap_or_default() {
-            self.relay_remote(id, seq, data);
+            self.relay_locked(&mut s, id, seq, data);
         }
     }
 
     /// A stream of another node left (its roster entry went, or its node died): as a local
     /// participant leaving. Whether it was here.
     pub fn remove_remote_stream(&self, stream_id: StreamId) -> bool {
-        if self.lock().streams.get(&stream_id).is_none_or(|st| st.remote.is_none()) {
-            return false;
+        {
+            let mut s = self.lock();
+            if s.streams.get(&stream_id).is_none_or(|st| st.remote.is_none()) {
+                return false;
+            }
+            s.ended.insert(stream_id);
+            while s.ended.len() > ENDED_KEPT {
+                s.ended.pop_first();
+            }
         }
         self.leave_participant(stream_id);
         true
+    }
+
+    /// A remote stream's end came on its subject, after its last packet: it leaves now.
+    pub fn remote_ended(&self, stream_id: StreamId) {
+        self.remove_remote_stream(stream_id);
+    }
+
+    /// The roster no longer lists a remote stream. Its last packets may still be on their way
+    /// (the roster and the packets travel apart), so it leaves when its end comes, or after
+    /// `grace` ([`Room::sweep_leaving`]).
+    pub fn remote_left_roster(&self, stream_id: StreamId) {
+        let mut s = self.lock();
+        if let Some(remote) = s.streams.get_mut(&stream_id).and_then(|st| st.remote.as_mut()) {
+            remote.leaving_since.get_or_insert_with(Instant::now);
+        }
+    }
+
+    /// Removes the remote streams the roster dropped more than `grace` ago whose end never came.
+    pub fn sweep_leaving(&self, grace: Duration) {
+        let gone: Vec<StreamId> = {
+            let s = self.lock();
+            let late =
+                |st: &Stream| st.remote.as_ref().and_then(|r| r.leaving_since).is_some_and(|t| t.elapsed() >= grace);
+            s.streams.values().filter(|st| late(st)).map(|st| st.info.stream).collect()
+        };
+        for id in gone {
+            self.remove_remote_stream(id);
+        }
     }
 
     /// The streams of other nodes here: id, node and the node's boot id.
@@ -773,7 +884,22 @@ impl Room {
         for st in s.streams.values_mut() {
             if let Some(remote) = &mut st.remote {
                 remote.synced = false;
+                remote.key_asked = Some(Instant::now());
                 link.request_key(st.info.stream, &remote.node);
+            }
+        }
+    }
+
+    /// Asks again for the key packets asked for more than [`KEY_REQUEST_RETRY`] ago that have
+    /// not come (a request or its answer lost), if the room has receivers.
+    pub fn retry_remote_keys(&self) {
+        let mut s = self.lock();
+        if s.receivers.is_empty() {
+            return;
+        }
+        for st in s.streams.values_mut() {
+            if st.remote.as_ref().is_some_and(|r| r.key_asked.is_some_and(|t| t.elapsed() >= KEY_REQUEST_RETRY)) {
+                st.ask_key(self.link.as_ref());
             }
         }
     }
@@ -789,10 +915,11 @@ impl Room {
     /// a gap, or is a key packet; otherwise it is held back and a key packet asked for, so that
     /// no receiver ever decodes a delta against the wrong state.
     pub fn relay_remote(&self, stream_id: StreamId, seq: u64, data: Bytes) -> Relayed {
-        let mut guard = self.lock();
-        let s = &mut *guard;
+        self.relay_locked(&mut self.lock(), stream_id, seq, data)
+    }
+
+    fn relay_locked(&self, s: &mut RoomState, stream_id: StreamId, seq: u64, data: Bytes) -> Relayed {
         let link = self.link.as_ref();
-        let gap = self.limits.key_refresh_min_interval();
         let Some(stream) = s.streams.get_mut(&stream_id) else {
             keep_early(&mut s.early, stream_id, seq, data);
             return Relayed::Unknown;
@@ -802,7 +929,7 @@ impl Room {
             Ok((tag, packet)) if tag == stream_id => packet,
             _ => {
                 remote.synced = false;
-                ask_key_at_most(stream, gap, link);
+                stream.ask_key(link);
                 return Relayed::Bad;
             }
         };
@@ -811,39 +938,43 @@ impl Room {
         remote.next_seq = seq.checked_add(1);
         if !key && !follows {
             remote.synced = false;
-            ask_key_at_most(stream, gap, link);
+            stream.ask_key(link);
             return Relayed::Gap;
         }
-        let frame = match remote.decoder.decode(packet) {
-            Ok(frame) => frame,
-            Err(_) => {
-                remote.synced = false;
-                ask_key_at_most(stream, gap, link);
-                return Relayed::Bad;
-            }
-        };
         remote.synced = true;
-        let fps = remote.decoder.fps();
-        stream.fps = fps;
-        stream.last_frame = Some(frame);
-        if let Some(fps) = fps {
-            stream.latest.send_replace(Some((frame, fps)));
+        if key {
+            // A key packet carries the whole state: what was pending is not needed.
+            remote.pending.clear();
+            remote.stale = false;
+            remote.key_asked = None;
+        }
+        remote.pending.push(data.clone());
+        if stream.latest.receiver_count() > 0 {
+            // A renderer watches: it needs every frame.
+            stream.catch_up_remote();
+            if stream.remote.as_ref().is_some_and(|r| r.stale) {
+                stream.ask_key(link);
+            }
+        } else if remote.pending.len() >= REMOTE_PENDING {
+            remote.pending.clear();
+            remote.stale = true;
+            stream.ask_key(link);
         }
         let overflowed = s.fan_out(stream_id, &data, key, &self.metrics);
         metrics::inc(&self.metrics.frames_published);
         if overflowed {
-            s.refresh_keys(gap, link);
+            s.refresh_keys(self.limits.key_refresh_min_interval(), link);
         }
         Relayed::Forwarded
     }
 
     /// Another node asked for a key packet of a local stream (its receivers joined or lost
-    /// packets): the stream's next packet is one, at most once per [`JOINER_KEY_INTERVAL`] (the
-    /// asking nodes space their requests for lost packets by `key_refresh_min_interval_ms`).
+    /// packets): the stream's next packet is one. Requests between two packets make one key
+    /// packet, and each asking node has one request outstanding per stream.
     pub fn key_requested(&self, stream_id: StreamId) {
         let mut s = self.lock();
         if let Some(stream) = s.streams.get_mut(&stream_id).filter(|st| st.remote.is_none()) {
-            ask_key_at_most(stream, JOINER_KEY_INTERVAL, None);
+            stream.force_key();
         }
     }
 
@@ -892,6 +1023,7 @@ impl Room {
             if stream.remote.is_none()
                 && let Some(link) = &self.link
             {
+                link.ended(stream_id, stream.sent);
                 link.released(stream_id);
             }
             let left = ServerMessage::Left { stream: stream_id, name: stream.info.name };
@@ -946,20 +1078,6 @@ fn keep_early(early: &mut BTreeMap<StreamId, EarlyPackets>, stream: StreamId, se
     let entry = early.entry(stream).or_insert_with(|| EarlyPackets { since: now, packets: Vec::new() });
     if entry.packets.len() < EARLY_PACKETS {
         entry.packets.push((seq, data));
-    }
-}
-
-/// How often a node asks for (and makes) a key packet of a stream for receivers that joined: a
-/// joiner starts at once from the key packet its node makes, and follows the stream's own packets
-/// from the origin's next key packet, at most this long after.
-pub const JOINER_KEY_INTERVAL: Duration = Duration::from_millis(100);
-
-/// A key packet of `stream` soon, at most once per `gap`.
-fn ask_key_at_most(stream: &mut Stream, gap: Duration, link: Option<&Arc<dyn ClusterLink>>) {
-    let now = Instant::now();
-    if stream.last_forced_key.is_none_or(|t| now.duration_since(t) >= gap) {
-        stream.last_forced_key = Some(now);
-        stream.ask_key(link);
     }
 }
 
@@ -1119,6 +1237,7 @@ mod tests {
 
     impl ClusterLink for Asked {
         fn publish(&self, _: StreamId, _: u64, _: &Bytes) {}
+        fn ended(&self, _: StreamId, _: u64) {}
         fn request_key(&self, stream: StreamId, origin: &str) {
             self.0.lock().unwrap().push((stream, origin.to_owned()));
         }
@@ -1155,6 +1274,52 @@ mod tests {
         let items = take(viewer.queue()).await;
         let got = decode_all(&items, &mut WireDecoder::new());
         assert_eq!(got, vec![frame(0, 0), frame(1, 1), frame(5, 5)], "nothing decoded against a lost packet");
+    }
+
+    #[tokio::test]
+    async fn a_forwarding_node_decodes_remote_packets_only_when_a_receiver_joins() {
+        let asked = Arc::new(Asked::default());
+        let limits = Limits { key_refresh_min_interval_ms: 0, receiver_queue_packets: 1024, ..Limits::default() };
+        let room = Arc::new(
+            Room::new("r".into(), TokenHash::of("j"), None, Arc::new(limits), Arc::default()).with_link(asked.clone()),
+        );
+        let early = room.join_viewer(ViewMode::Fap).unwrap();
+        room.add_remote_stream(StreamInfo { stream: 7, name: "ada".into(), model: "default".into() }, "b", "x");
+        let fps = FrameRate::per_second(25);
+        // No periodic key packets (the server's encoder makes one every 250 frames).
+        let mut origin = WireEncoder::new(fps, WireOptions { key_interval: 0, ..WireOptions::default() }).unwrap();
+        let mut send = |n: u32| {
+            if n == 10 {
+                // The key packet the joiner's node asked for.
+                origin.request_key();
+            }
+            let packet = Bytes::from(data_frame(7, &origin.encode(&frame(n, n as i32)).unwrap()));
+            assert_eq!(room.relay_remote(7, u64::from(n), packet), Relayed::Forwarded);
+        };
+        for n in 0..10 {
+            send(n);
+        }
+        // A joiner now: the ten pending packets are decoded for its key packet of frame 9.
+        let late = room.join_viewer(ViewMode::Fap).unwrap();
+        let items = take(late.queue()).await;
+        assert_eq!(decode_all(&items, &mut WireDecoder::new()), vec![frame(9, 9)]);
+        // Past REMOTE_PENDING undecoded packets the state is dropped and a key packet asked for.
+        asked.0.lock().unwrap().clear();
+        for n in 10..10 + REMOTE_PENDING as u32 {
+            send(n);
+        }
+        let (pending, stale) = {
+            let s = room.lock();
+            let r = s.streams[&7].remote.as_ref().unwrap();
+            (r.pending.len(), r.stale)
+        };
+        assert_eq!(asked.0.lock().unwrap().len(), 1, "one key packet asked of node b ({pending} pending, {stale})");
+        let stale = room.join_viewer(ViewMode::Fap).unwrap();
+        assert!(room.lock().streams[&7].last_frame.is_none(), "no state to make a joiner's key from");
+        // Every packet was forwarded all along: the first viewer has them all.
+        let all = decode_all(&take(early.queue()).await, &mut WireDecoder::new());
+        assert_eq!(all.len(), 10 + REMOTE_PENDING);
+        drop(stale);
     }
 
     #[tokio::test]

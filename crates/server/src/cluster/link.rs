@@ -10,7 +10,7 @@ use futures_util::StreamExt;
 use tokio::sync::{mpsc, watch};
 
 use super::names::{key_subject, room_streams, stream_of_subject, stream_subject};
-use super::records::{KeyRequest, relay_payload, split_relay_payload, to_bytes};
+use super::records::{KeyRequest, RelayPayload, end_payload, relay_payload, split_relay_payload, to_bytes};
 use super::roster::RosterOp;
 use crate::metrics::{self, Metrics};
 use crate::room::{ClusterLink, Relayed, Room};
@@ -62,6 +62,10 @@ impl ClusterLink for RoomLink {
     fn request_key(&self, stream: StreamId, origin: &str) {
         metrics::inc(&self.metrics.cluster_key_requests_sent);
         self.send(key_subject(origin), to_bytes(&KeyRequest { room: self.room.clone(), stream }));
+    }
+
+    fn ended(&self, stream: StreamId, packets: u64) {
+        self.send(stream_subject(&self.room, stream), end_payload(packets));
     }
 
     fn released(&self, stream: StreamId) {
@@ -143,12 +147,19 @@ pub async fn relay(
 
 fn relay_one(room: &Room, message: &async_nats::Message, metrics: &Metrics) {
     metrics::inc(&metrics.cluster_messages_in);
-    let (Some(stream), Some((seq, data))) =
+    let (Some(stream), Some(payload)) =
         (stream_of_subject(message.subject.as_str()), split_relay_payload(&message.payload))
     else {
         metrics::inc(&metrics.cluster_bad_messages);
         tracing::debug!(room = room.name(), subject = message.subject.as_str(), "cluster: not a stream packet");
         return;
+    };
+    let (seq, data) = match payload {
+        RelayPayload::Packet(seq, data) => (seq, data),
+        RelayPayload::End(_) => {
+            room.remote_ended(stream);
+            return;
+        }
     };
     match room.relay_remote(stream, seq, data) {
         Relayed::Forwarded | Relayed::Unknown => {}

@@ -15,6 +15,9 @@ use super::names::HEARTBEAT_SUBJECT;
 use super::records::{Heartbeat, parse, to_bytes};
 use super::roster::RosterOp;
 
+/// How long a remote stream the roster dropped waits for its end to come on its subject.
+const LEAVE_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// What a node knows of another.
 #[derive(Debug)]
 pub struct Peer {
@@ -60,6 +63,10 @@ pub async fn run(cluster: Arc<Cluster>) {
                     let _ = cluster.client.publish(HEARTBEAT_SUBJECT, beat).await;
                 }
                 bury_the_dead(&cluster);
+                for room in cluster.rooms.all().iter().filter(|r| r.is_clustered()) {
+                    room.retry_remote_keys();
+                    room.sweep_leaving(LEAVE_GRACE);
+                }
             }
             message = heard.next() => {
                 let Some(message) = message else { return };

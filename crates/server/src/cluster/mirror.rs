@@ -95,7 +95,7 @@ fn reconcile(cluster: &Arc<Cluster>, name: &str, roster: &Roster) {
     let others: HashMap<_, _> = roster.members.iter().filter(|m| &m.node != node).map(|m| (m.stream, m)).collect();
     for (stream, _, _) in room.remote_streams() {
         if !others.contains_key(&stream) {
-            room.remove_remote_stream(stream);
+            room.remote_left_roster(stream);
         }
     }
     let known: HashSet<_> = room.remote_streams().into_iter().map(|(id, _, _)| id).collect();

@@ -146,10 +146,31 @@ pub fn relay_payload(seq: u64, data: &[u8]) -> Bytes {
     out.freeze()
 }
 
-/// A relay payload's number and data frame (sharing the payload's bytes).
-pub fn split_relay_payload(payload: &Bytes) -> Option<(u64, Bytes)> {
+/// The last message of a stream on its subject: its number alone, no data frame. It comes after
+/// every packet of the stream (one subject, one publisher: NATS keeps the order), so a node that
+/// sees it knows nothing of the stream is still on the way.
+pub fn end_payload(seq: u64) -> Bytes {
+    Bytes::copy_from_slice(&seq.to_be_bytes())
+}
+
+/// What came on a stream's subject.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RelayPayload {
+    /// A packet: its number and its data frame (sharing the payload's bytes).
+    Packet(u64, Bytes),
+    /// The stream ended after this many packets.
+    End(u64),
+}
+
+/// A relay payload read; `None` if shorter than its number.
+pub fn split_relay_payload(payload: &Bytes) -> Option<RelayPayload> {
     let head: [u8; SEQ_BYTES] = payload.get(..SEQ_BYTES)?.try_into().ok()?;
-    (payload.len() > SEQ_BYTES).then(|| (u64::from_be_bytes(head), payload.slice(SEQ_BYTES..)))
+    let seq = u64::from_be_bytes(head);
+    Some(if payload.len() == SEQ_BYTES {
+        RelayPayload::End(seq)
+    } else {
+        RelayPayload::Packet(seq, payload.slice(SEQ_BYTES..))
+    })
 }
 
 #[cfg(test)]
@@ -160,9 +181,9 @@ mod tests {
     fn relay_payloads_round_trip_and_short_ones_are_refused() {
         let p = relay_payload(0x0102_0304_0506_0708, &[7, 0xAA, 0xBB]);
         assert_eq!(&p[..], &[1, 2, 3, 4, 5, 6, 7, 8, 7, 0xAA, 0xBB]);
-        let (seq, data) = split_relay_payload(&p).unwrap();
-        assert_eq!((seq, &data[..]), (0x0102_0304_0506_0708, &[7, 0xAA, 0xBB][..]));
-        assert_eq!(split_relay_payload(&Bytes::from_static(&[0; 8])), None, "no data frame");
+        let packet = RelayPayload::Packet(0x0102_0304_0506_0708, Bytes::from_static(&[7, 0xAA, 0xBB]));
+        assert_eq!(split_relay_payload(&p), Some(packet));
+        assert_eq!(split_relay_payload(&end_payload(9)), Some(RelayPayload::End(9)), "no data frame: the end");
         assert_eq!(split_relay_payload(&Bytes::from_static(&[0; 3])), None);
     }
 

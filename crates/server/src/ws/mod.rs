@@ -127,7 +127,11 @@ pub(crate) async fn run_session(
     mut on_message: impl FnMut(Incoming),
 ) {
     let (sink, mut stream) = socket.split();
-    let mut sender = tokio::spawn(send_loop(sink, queue.clone(), app.limits.ping_interval(), app.metrics.clone()));
+    // A clustered node's packets come one NATS message at a time, spread over the tick: waiting
+    // a few more turns of the scheduler gathers a meeting's frames into one write.
+    let yields = if app.cluster.is_some() { CLUSTER_WRITE_YIELDS } else { 1 };
+    let sender = send_loop(sink, queue.clone(), app.limits.ping_interval(), app.metrics.clone(), yields);
+    let mut sender = tokio::spawn(sender);
     let mut shutdown = app.shutdown.clone();
     let limits = &app.limits;
     let mut closing_since: Option<Instant> = None;
@@ -213,13 +217,17 @@ fn is_too_big(e: &axum::Error) -> bool {
     matches!(inner.and_then(|i| i.downcast_ref::<tungstenite::Error>()), Some(tungstenite::Error::Capacity(_)))
 }
 
-/// Writes the queue to the socket, batching what is ready; pings every `ping_interval`; sends
-/// the close frame when the queue closes.
+/// How often a clustered node's send task yields before a write (a node alone yields once).
+const CLUSTER_WRITE_YIELDS: usize = 4;
+
+/// Writes the queue to the socket, batching what is ready (after `yields` turns of the
+/// scheduler); pings every `ping_interval`; sends the close frame when the queue closes.
 async fn send_loop(
     mut sink: SplitSink<WebSocket, Message>,
     queue: Arc<ReceiverQueue>,
     ping_interval: std::time::Duration,
     metrics: Arc<Metrics>,
+    yields: usize,
 ) {
     const BATCH: usize = 64;
     let mut batch = Vec::with_capacity(BATCH);
@@ -232,7 +240,9 @@ async fn send_loop(
                         // Let the tasks that are ready run first: in a meeting the other
                         // publishers' frames of this tick arrive meanwhile and go out in the same
                         // write, one system call instead of one per stream.
-                        tokio::task::yield_now().await;
+                        for _ in 0..yields {
+                            tokio::task::yield_now().await;
+                        }
                         queue.take_ready(&mut batch, BATCH);
                     }
                     // Counted once a batch: the counters are shared by every socket's task.
