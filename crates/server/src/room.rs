@@ -819,22 +819,24 @@ impl Room {
     /// A stream of another node left (its roster entry went, or its node died): as a local
     /// participant leaving. Whether it was here.
     pub fn remove_remote_stream(&self, stream_id: StreamId) -> bool {
-        {
-            let mut s = self.lock();
-            if s.streams.get(&stream_id).is_none_or(|st| st.remote.is_none()) {
-                return false;
-            }
-            s.ended.insert(stream_id);
-            while s.ended.len() > ENDED_KEPT {
-                s.ended.pop_first();
-            }
+        if self.lock().streams.get(&stream_id).is_none_or(|st| st.remote.is_none()) {
+            return false;
         }
         self.leave_participant(stream_id);
         true
     }
 
-    /// A remote stream's end came on its subject, after its last packet: it leaves now.
+    /// A remote stream's end came on its subject, after its last packet: it leaves now, for
+    /// good (a roster that still lists it does not bring it back). A stream removed for another
+    /// reason (its node thought dead) comes back if the roster lists it again.
     pub fn remote_ended(&self, stream_id: StreamId) {
+        {
+            let mut s = self.lock();
+            s.ended.insert(stream_id);
+            while s.ended.len() > ENDED_KEPT {
+                s.ended.pop_first();
+            }
+        }
         self.remove_remote_stream(stream_id);
     }
 

@@ -120,6 +120,9 @@ pub async fn join(cluster: &Arc<Cluster>, room: &Arc<Room>, name: &str, model: &
         node: cluster.node.clone(),
         boot: cluster.boot.clone(),
     };
+    // Every id a try reserved is pending until its outcome is known, so that the roster's watch
+    // on this node does not take the member for a leftover and release it.
+    let mut tried = Vec::new();
     let reserved = modify(cluster, &rn, |roster| {
         if roster.members.iter().any(|m| m.name == name) {
             return Err(JoinError::NameTaken { room: rn.clone(), name: name.to_owned() });
@@ -133,9 +136,19 @@ pub async fn join(cluster: &Arc<Cluster>, room: &Arc<Room>, name: &str, model: &
         roster.next_stream = u64::from(id) + 1;
         roster.members.push(member(id));
         cluster.pending_joins(|p| p.insert((rn.clone(), id)));
+        tried.push(id);
         Ok(Some(id))
     })
     .await;
+    let written = match &reserved {
+        Ok(Some(id)) => Some(*id),
+        _ => None,
+    };
+    cluster.pending_joins(|p| {
+        for id in tried.iter().filter(|&&id| Some(id) != written) {
+            p.remove(&(rn.clone(), *id));
+        }
+    });
     let id = match reserved {
         Ok(Some(id)) => id,
         Ok(None) => unreachable!("a join always changes the roster"),
@@ -143,8 +156,8 @@ pub async fn join(cluster: &Arc<Cluster>, room: &Arc<Room>, name: &str, model: &
         Err(RosterError::Unavailable(why)) => return Err(JoinError::Unavailable { room: rn, why }),
     };
     let joined = room.join_participant_as(name, model, Some(id));
-    // Ids reserved by tries that lost the race are never written, so only this one is pending.
-    cluster.pending_joins(|p| p.retain(|(r, _)| r != &rn));
+    // Only this join's own id: other joins into the room on this node may be pending too.
+    cluster.pending_joins(|p| p.remove(&(rn.clone(), id)));
     if joined.is_err() {
         let _ = cluster.roster_ops.send(RosterOp::Release { room: rn, stream: id });
     }
