@@ -16,6 +16,9 @@
 //! given by their distance from the eye's axis, so the positions are the same on every machine.
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "check")]
+pub mod check;
+
 use std::collections::{BTreeMap, BTreeSet};
 
 use glam::{DVec2, DVec3};

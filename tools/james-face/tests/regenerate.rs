@@ -126,73 +126,7 @@ fn the_committed_face_loads_builds_a_basis_and_animates() {
 #[test]
 fn the_eyeballs_turn_about_their_centres_and_nothing_else_moves_them() {
     let face = Face::load_dir(committed()).expect("the committed face loads");
-    let basis = face.basis().expect("a basis");
-    let rest = face.model.mesh.positions.clone();
-    let rig = &face.manifest.rig;
-    let (left, right) = (rig.eye_l.as_ref().expect("eye_l"), rig.eye_r.as_ref().expect("eye_r"));
-    let fapu = face.model.fapu().expect("FAPU");
-    for (eye, pupil, (g, i)) in [(left, &rig.pupil_l, (3, 5)), (right, &rig.pupil_r, (3, 6))] {
-        let pole = face.model.feature_points[&FeaturePoint::new(g, i)];
-        assert_eq!(eye.vertices[0], pole, "3.{i} is the eyeball's pole");
-        assert!(
-            pupil.contains(&pole) && pupil.iter().all(|p| eye.vertices.contains(p)),
-            "the pupil turns with the eye"
-        );
-        let centre = glam::Vec3::from_array(eye.pivot);
-        let r = rest[pole as usize].distance(centre);
-        assert!((1.0..1.4).contains(&r), "eyeball radius {r} cm");
-        for &v in &eye.vertices {
-            assert!((rest[v as usize].distance(centre) - r).abs() < 2e-3, "a sphere about the pivot");
-        }
-        // No translational FAP the face animates moves an eyeball position (the lids and brows are
-        // regions without them).
-        for &n in face.manifest.animates.as_deref().expect("animates") {
-            assert!(basis.entries(n).iter().all(|(p, _)| !eye.vertices.contains(p)), "FAP{n} moves the eyeball");
-        }
-        // The iris (IRISD0 across) lies in the lid opening, between 3.1/3.3's heights (3.2/3.4).
-        let (up, low) = if i == 5 { ((3, 1), (3, 3)) } else { ((3, 2), (3, 4)) };
-        let (top, bottom) = (point(&face, &rest, up.0, up.1).y, point(&face, &rest, low.0, low.1).y);
-        let y = rest[pole as usize].y;
-        assert!(y < top && y > bottom, "the pupil {y} lies in the opening {bottom}..{top}");
-        assert!(fapu.irisd > 0.0);
-    }
-    let mut out = Vec::new();
-    let mut frame = FapFrame::default();
-    for (n, v) in [(23, 30_000), (24, 30_000), (25, 30_000), (26, 30_000)] {
-        frame.set(n, v);
-    }
-    basis.deform(&rest, &frame, &mut out);
-    for (eye, p) in [(left, (3, 5)), (right, (3, 6))] {
-        let (a, b) = (point(&face, &rest, p.0, p.1), point(&face, &out, p.0, p.1));
-        assert!(b.x > a.x + 0.2 && b.y < a.y - 0.2, "the pupil turns to the face's left and down: {a} → {b}");
-        let centre = glam::Vec3::from_array(eye.pivot);
-        assert!((b.distance(centre) - a.distance(centre)).abs() < 1e-4, "about the centre");
-    }
-    // Only the eyeballs moved.
-    let eyes: std::collections::BTreeSet<u32> = left.vertices.iter().chain(&right.vertices).copied().collect();
-    for (i, (a, b)) in rest.iter().zip(&out).enumerate() {
-        assert!(eyes.contains(&(i as u32)) || a == b, "position {i} moved");
-    }
-    // No surface touches an eyeball (no z-fighting): within its outline and in front of its centre,
-    // every other position lies in front of the sphere by the skin's margin or behind its surface (the
-    // scan's painted eye, pushed back); the lid points lie in front.
-    for (eye, lids) in [(left, [(3, 1), (3, 3)]), (right, [(3, 2), (3, 4)])] {
-        let c = glam::Vec3::from_array(eye.pivot);
-        let r = rest[eye.vertices[0] as usize].distance(c);
-        for (i, p) in rest.iter().enumerate() {
-            let d = (p.x - c.x).hypot(p.y - c.y);
-            if !eyes.contains(&(i as u32)) && p.z > c.z && d < r {
-                let gap = p.z - (c.z + (r * r - d * d).sqrt());
-                assert!(
-                    !(-0.04..=0.09).contains(&gap),
-                    "position {i} at {p} lies {gap} cm in front of the eyeball's surface"
-                );
-            }
-        }
-        for (g, k) in lids {
-            assert!(point(&face, &rest, g, k).distance(c) > r + 0.05, "3.{k} lies in front of the eyeball");
-        }
-    }
+    eyeballs::check::eyeballs_turn_about_their_centres(&face, 1.0..1.4);
 }
 
 /// A broad smile moves only region `corners` (never the teeth or the tongue); the painted teeth

@@ -131,71 +131,7 @@ fn the_committed_face_loads_builds_a_basis_and_animates() {
 #[test]
 fn the_eyeballs_turn_about_their_centres_and_nothing_else_moves_them() {
     let face = Face::load_dir(committed()).expect("the committed face loads");
-    let basis = face.basis().expect("a basis");
-    let rest = face.model.mesh.positions.clone();
-    let rig = &face.manifest.rig;
-    let (left, right) = (rig.eye_l.as_ref().expect("eye_l"), rig.eye_r.as_ref().expect("eye_r"));
-    for f in [23, 24, 25, 26, 29, 30] {
-        assert!(face.animates.contains(f), "FAP{f} is animated");
-    }
-    for (eye, pupil, (up, i, low)) in [(left, &rig.pupil_l, (1, 5, 3)), (right, &rig.pupil_r, (2, 6, 4))] {
-        let pole = face.model.feature_points[&FeaturePoint::new(3, i)];
-        assert_eq!(eye.vertices[0], pole, "3.{i} is the eyeball's pole");
-        assert!(pupil.contains(&pole) && pupil.iter().all(|p| eye.vertices.contains(p)), "the pupil turns with it");
-        let centre = glam::Vec3::from_array(eye.pivot);
-        let r = rest[pole as usize].distance(centre);
-        assert!((0.9..1.3).contains(&r), "eyeball radius {r} cm");
-        for &v in &eye.vertices {
-            assert!((rest[v as usize].distance(centre) - r).abs() < 2e-3, "a sphere about the pivot");
-        }
-        for &n in face.manifest.animates.as_deref().expect("animates") {
-            assert!(basis.entries(n).iter().all(|(p, _)| !eye.vertices.contains(p)), "FAP{n} moves the eyeball");
-        }
-        let (top, bottom) = (point(&face, &rest, 3, up).y, point(&face, &rest, 3, low).y);
-        let y = rest[pole as usize].y;
-        assert!(y < top && y > bottom, "the pupil {y} lies in the opening {bottom}..{top}");
-    }
-    let frame = |set: &[(u8, i32)]| {
-        let mut f = FapFrame::default();
-        for &(n, v) in set {
-            f.set(n, v);
-        }
-        f
-    };
-    let mut out = Vec::new();
-    basis.deform(&rest, &frame(&[(23, 30_000), (24, 30_000), (25, 30_000), (26, 30_000)]), &mut out);
-    for (eye, i) in [(left, 5), (right, 6)] {
-        let (a, b) = (point(&face, &rest, 3, i), point(&face, &out, 3, i));
-        assert!(b.x > a.x + 0.2 && b.y < a.y - 0.2, "the pupil turns to the face's left and down: {a} → {b}");
-        let centre = glam::Vec3::from_array(eye.pivot);
-        assert!((b.distance(centre) - a.distance(centre)).abs() < 1e-4, "about the centre");
-    }
-    let eyes: std::collections::BTreeSet<u32> = left.vertices.iter().chain(&right.vertices).copied().collect();
-    for (i, (a, b)) in rest.iter().zip(&out).enumerate() {
-        assert!(eyes.contains(&(i as u32)) || a == b, "position {i} moved");
-    }
-    // Within an eyeball's outline and in front of its centre, every other position lies in front of
-    // the sphere by about the skin's margin or behind its surface (the photo's eye, pushed back).
-    for (eye, lids) in [(left, [1, 3]), (right, [2, 4])] {
-        let c = glam::Vec3::from_array(eye.pivot);
-        let r = rest[eye.vertices[0] as usize].distance(c);
-        for (i, p) in rest.iter().enumerate() {
-            let d = (p.x - c.x).hypot(p.y - c.y);
-            if !eyes.contains(&(i as u32)) && p.z > c.z && d < r {
-                let gap = p.z - (c.z + (r * r - d * d).sqrt());
-                assert!(!(-0.04..=0.09).contains(&gap), "position {i} at {p} lies {gap} cm in front of the eyeball");
-            }
-        }
-        for k in lids {
-            assert!(point(&face, &rest, 3, k).distance(c) > r + 0.05, "3.{k} lies in front of the eyeball");
-        }
-    }
-    // A blink brings each upper lid down in front of its eyeball's pole.
-    basis.deform(&rest, &frame(&[(19, 1024), (20, 1024)]), &mut out);
-    for (eye, up) in [(left, 1), (right, 2)] {
-        let (lid, pole) = (point(&face, &out, 3, up), out[eye.vertices[0] as usize]);
-        assert!(lid.z > pole.z, "the closed lid 3.{up} at {lid} lies in front of the pupil at {pole}");
-    }
+    eyeballs::check::eyeballs_turn_about_their_centres(&face, 0.9..1.3);
 }
 
 /// The eyeballs' tile lies in the texture's bottom-right corner, which no face triangle reads, and
