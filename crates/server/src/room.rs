@@ -950,7 +950,9 @@ impl Room {
             remote.stale = false;
             remote.key_asked = None;
         }
-        remote.pending.push(data.clone());
+        // A copy: `data` shares the NATS client's read buffer, which a packet kept for seconds
+        // would pin (with everything read beside it).
+        remote.pending.push(Bytes::copy_from_slice(&data));
         if stream.latest.receiver_count() > 0 {
             // A renderer watches: it needs every frame.
             stream.catch_up_remote();
