@@ -141,6 +141,7 @@ fn bury_the_dead(cluster: &Cluster) {
     for room in cluster.rooms.all() {
         for (stream, node, boot) in room.remote_streams() {
             if !cluster.is_alive(&node, &boot) {
+                tracing::info!(room = room.name(), stream, node, "cluster: a stream of a node not heard from leaves");
                 room.remove_remote_stream(stream);
                 let _ = cluster.roster_ops.send(RosterOp::Evict { room: room.name().to_owned(), node, boot });
             }

@@ -95,12 +95,14 @@ fn reconcile(cluster: &Arc<Cluster>, name: &str, roster: &Roster) {
     let others: HashMap<_, _> = roster.members.iter().filter(|m| &m.node != node).map(|m| (m.stream, m)).collect();
     for (stream, _, _) in room.remote_streams() {
         if !others.contains_key(&stream) {
+            tracing::debug!(room = name, stream, "cluster: the roster no longer lists the stream");
             room.remote_left_roster(stream);
         }
     }
     let known: HashSet<_> = room.remote_streams().into_iter().map(|(id, _, _)| id).collect();
     for m in others.values().filter(|m| !known.contains(&m.stream)) {
         if cluster.is_known_dead(&m.node, &m.boot) {
+            tracing::info!(room = name, stream = m.stream, node = m.node, "cluster: a member of a dead node goes");
             let _ = cluster.roster_ops.send(RosterOp::Evict {
                 room: name.to_owned(),
                 node: m.node.clone(),
@@ -118,6 +120,7 @@ fn reconcile(cluster: &Arc<Cluster>, name: &str, roster: &Roster) {
         if m.boot != cluster.boot {
             stale_boots.insert(m.boot.clone());
         } else if !local.contains_key(&m.stream) && !pending(m.stream) {
+            tracing::debug!(room = name, stream = m.stream, "cluster: releasing a member no longer here");
             let _ = cluster.roster_ops.send(RosterOp::Release { room: name.to_owned(), stream: m.stream });
         }
     }
@@ -127,6 +130,7 @@ fn reconcile(cluster: &Arc<Cluster>, name: &str, roster: &Roster) {
     let listed: HashSet<_> = roster.members.iter().filter(|m| &m.node == node).map(|m| m.stream).collect();
     for (stream, info) in local {
         if !listed.contains(&stream) && !pending(stream) {
+            tracing::info!(room = name, stream, "cluster: restoring a member the roster lost");
             let member = cluster.member(&info);
             let _ = cluster.roster_ops.send(RosterOp::Restore { room: name.to_owned(), member });
         }
