@@ -44,13 +44,37 @@ async fn watch(cluster: &Arc<Cluster>) -> Result<(), String> {
     let mut entries = cluster.kv.watch_with_history(">").await.map_err(|e| e.to_string())?;
     // Rosters that came before their room's record.
     let mut early: HashMap<String, Roster> = HashMap::new();
-    while let Some(entry) = entries.next().await {
-        apply(cluster, &entry.map_err(|e| e.to_string())?, &mut early);
+    // Every room's latest roster, reconciled again now and then: whatever made this node's
+    // copy differ from it (a stream taken for a dead node's), the copy heals within a period.
+    let mut latest: HashMap<String, Roster> = HashMap::new();
+    let mut again = tokio::time::interval(RECONCILE_PERIOD);
+    again.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tokio::select! {
+            entry = entries.next() => {
+                let Some(entry) = entry else { break };
+                apply(cluster, &entry.map_err(|e| e.to_string())?, &mut early, &mut latest);
+            }
+            _ = again.tick() => {
+                latest.retain(|name, _| cluster.rooms.get(name).is_some());
+                for (name, roster) in &latest {
+                    reconcile(cluster, name, roster);
+                }
+            }
+        }
     }
     Err("the watch ended".to_owned())
 }
 
-fn apply(cluster: &Arc<Cluster>, entry: &Entry, early: &mut HashMap<String, Roster>) {
+/// How often every room is reconciled with its latest roster, changed or not.
+const RECONCILE_PERIOD: Duration = Duration::from_secs(2);
+
+fn apply(
+    cluster: &Arc<Cluster>,
+    entry: &Entry,
+    early: &mut HashMap<String, Roster>,
+    latest: &mut HashMap<String, Roster>,
+) {
     let put = entry.operation == Operation::Put;
     match parse_bucket_key(&entry.key) {
         Some(BucketKey::Room(name)) if put => match parse::<RoomRecord>(&entry.key, &entry.value) {
@@ -58,6 +82,7 @@ fn apply(cluster: &Arc<Cluster>, entry: &Entry, early: &mut HashMap<String, Rost
                 cluster.mirror_room(&record);
                 if let Some(roster) = early.remove(&name) {
                     reconcile(cluster, &name, &roster);
+                    latest.insert(name, roster);
                 }
             }
             Ok(_) => tracing::warn!(key = entry.key, "cluster: a room record under another room's key"),
@@ -65,6 +90,7 @@ fn apply(cluster: &Arc<Cluster>, entry: &Entry, early: &mut HashMap<String, Rost
         },
         Some(BucketKey::Room(name)) => {
             early.remove(&name);
+            latest.remove(&name);
             if cluster.rooms.remove(&name).is_some() {
                 tracing::info!(room = name, "room deleted (on another node)");
             }
@@ -80,6 +106,7 @@ fn apply(cluster: &Arc<Cluster>, entry: &Entry, early: &mut HashMap<String, Rost
             };
             if cluster.rooms.get(&name).is_some() {
                 reconcile(cluster, &name, &roster);
+                latest.insert(name, roster);
             } else if early.len() < cluster.limits.max_rooms {
                 early.insert(name, roster);
             }
