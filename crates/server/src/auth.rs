@@ -32,9 +32,7 @@ impl std::error::Error for RandomError {}
 impl Token {
     /// A fresh random token.
     pub fn random() -> Result<Token, RandomError> {
-        let mut bytes = [0u8; 16];
-        getrandom::fill(&mut bytes).map_err(RandomError)?;
-        Ok(Token(bytes.iter().map(|b| format!("{b:02x}")).collect()))
+        crate::hex::random::<16>().map(Token)
     }
 
     /// A token with a known value (configuration, tests).
@@ -79,19 +77,12 @@ impl TokenHash {
 
     /// As 64 lowercase hex digits (the cluster's room records).
     pub fn to_hex(self) -> String {
-        self.0.iter().map(|b| format!("{b:02x}")).collect()
+        crate::hex::encode(&self.0)
     }
 
     /// From 64 hex digits; `None` for anything else.
     pub fn from_hex(hex: &str) -> Option<TokenHash> {
-        if hex.len() != 64 || !hex.is_ascii() {
-            return None;
-        }
-        let mut out = [0u8; 32];
-        for (i, byte) in out.iter_mut().enumerate() {
-            *byte = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).ok()?;
-        }
-        Some(TokenHash(out))
+        crate::hex::decode(hex)?.try_into().ok().map(TokenHash)
     }
 }
 

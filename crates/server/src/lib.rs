@@ -34,7 +34,8 @@
 //!   (whole packets, at least once a second, on the blocking pool), and reading one back.
 //! - `replay`: a recording published into a room by a built-in participant at the file's rate,
 //!   once or looping; file names are confined to the record folder.
-//! - `auth`: tokens compared in constant time, the Origin allow-list.
+//! - `auth`: tokens compared in constant time, the Origin allow-list; `hex`: the hex spelling
+//!   of tokens, hashes, record names, node ids and room subjects.
 //! - `render`: the `texture` and `frame` viewer modes: one renderer per stream and setting,
 //!   shared by its viewers and running only while watched, drawing on the blocking pool
 //!   (`render/hub.rs`), the engine's player (`draw.rs`) and image encoding (`encode.rs`); the
@@ -59,6 +60,7 @@ mod config;
 mod demo;
 mod faces;
 mod fap_table;
+mod hex;
 mod http;
 mod ingest;
 mod metrics;

@@ -208,10 +208,7 @@ pub fn start(
 
 /// 64 random bits as 16 lowercase hex digits.
 fn random_hex() -> Result<String, std::io::Error> {
-    let mut bytes = [0u8; 8];
-    getrandom::fill(&mut bytes)
-        .map_err(|e| std::io::Error::other(format!("the system's random source failed: {e}")))?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+    crate::hex::random::<8>().map_err(|e| std::io::Error::other(e.to_string()))
 }
 
 /// The name of a new recording of stream `name` in room `room`, started at `time`.

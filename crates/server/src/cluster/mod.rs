@@ -61,6 +61,8 @@ pub enum ClusterError {
     },
     /// JetStream (the key-value bucket) is not available on the NATS server.
     Bucket(String),
+    /// No node name or boot id could be drawn.
+    Random(crate::auth::RandomError),
 }
 
 impl fmt::Display for ClusterError {
@@ -72,6 +74,7 @@ impl fmt::Display for ClusterError {
             ClusterError::Connect { servers, error } => {
                 write!(f, "cluster: cannot connect to NATS at {servers}: {error}")
             }
+            ClusterError::Random(e) => write!(f, "cluster: {e}"),
             ClusterError::Bucket(e) => write!(
                 f,
                 "cluster: cannot open the key-value bucket {ROOMS_BUCKET} (is JetStream on? nats-server -js): {e}"
@@ -105,16 +108,6 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn random_hex(bytes: usize) -> String {
-    let mut b = vec![0u8; bytes];
-    // Without the OS's random source a name from the clock still tells lives apart.
-    if getrandom::fill(&mut b).is_err() {
-        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-        b = nanos.as_nanos().to_be_bytes()[16 - bytes.min(16)..].to_vec();
-    }
-    b.iter().map(|x| format!("{x:02x}")).collect()
-}
-
 impl Cluster {
     /// Connects to NATS, opens (or makes) the rooms bucket and starts the node's cluster tasks:
     /// publishing, the roster, the bucket's watch, heartbeats and key requests.
@@ -124,8 +117,11 @@ impl Cluster {
         limits: Arc<Limits>,
         metrics: Arc<Metrics>,
     ) -> Result<Arc<Cluster>, ClusterError> {
-        let node = config.node.clone().unwrap_or_else(|| format!("node-{}", random_hex(4)));
-        let boot = random_hex(8);
+        let node = match &config.node {
+            Some(node) => node.clone(),
+            None => format!("node-{}", crate::hex::random::<4>().map_err(ClusterError::Random)?),
+        };
+        let boot = crate::hex::random::<8>().map_err(ClusterError::Random)?;
         let (events_tx, mut events) = mpsc::unbounded_channel();
         let mut options = async_nats::ConnectOptions::new()
             .name(format!("facecast {node}"))

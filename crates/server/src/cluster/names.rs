@@ -17,17 +17,12 @@ pub const HEARTBEAT_SUBJECT: &str = "facecast.v1.heartbeat";
 
 /// A room name as one subject token: the hex digits of its bytes.
 pub fn room_token(room: &str) -> String {
-    room.bytes().map(|b| format!("{b:02x}")).collect()
+    crate::hex::encode(room.as_bytes())
 }
 
 /// The room name a [`room_token`] came from, if it is one.
 pub fn room_from_token(token: &str) -> Option<String> {
-    if token.is_empty() || !token.len().is_multiple_of(2) || !token.is_ascii() {
-        return None;
-    }
-    let bytes: Option<Vec<u8>> =
-        (0..token.len()).step_by(2).map(|i| u8::from_str_radix(&token[i..i + 2], 16).ok()).collect();
-    let name = String::from_utf8(bytes?).ok()?;
+    let name = String::from_utf8(crate::hex::decode(token)?).ok()?;
     facecast_protocol::is_valid_name(&name).then_some(name)
 }
 
