@@ -360,3 +360,24 @@ impl Seen {
         }
     }
 }
+
+/// Each node keeps one consumer of the rooms bucket, its watch, and no more: a consumer kept
+/// unread goes on taking the server's heartbeats, and the node's memory grows with them (the
+/// soak found that, 0.4 MB a minute). A consumer's messages come to an inbox of its own.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn each_node_keeps_one_consumer_of_the_rooms_bucket() {
+    let Some(binary) = nats_or_skip("cluster") else { return };
+    let dir = temp_dir("consumers");
+    let nats = Nats::start(binary, &dir).await;
+    let a = start_node(&nats, "a", &dir, CONFIG).await;
+    let b = start_node(&nats, "b", &dir, CONFIG).await;
+    create_room(&a.url, Some("watched"), false).await.unwrap();
+    // Both nodes are watching now: B lists A's room.
+    until_listed(&b, "watched").await;
+    for node in ["a", "b"] {
+        let subjects = nats.subscriptions(&format!("facecast {node}")).await;
+        // JetStream's replies come to one wildcard inbox; each consumer to a plain one.
+        let consumers = subjects.iter().filter(|s| s.starts_with("_INBOX.") && !s.ends_with(".*")).count();
+        assert_eq!(consumers, 1, "node {node}: one consumer (the watch), nothing left over: {subjects:?}");
+    }
+}

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
 use super::{Child, served_url, within};
 
 /// `nats-server` from `$FACECAST_NATS_SERVER` or the `PATH`.
@@ -41,6 +43,8 @@ fn free_port() -> u16 {
 pub struct Nats {
     binary: PathBuf,
     pub port: u16,
+    /// Its HTTP monitoring port (`/jsz`).
+    pub monitor_port: u16,
     store: PathBuf,
     child: Option<Child>,
 }
@@ -48,7 +52,8 @@ pub struct Nats {
 impl Nats {
     /// Starts one; waits until it takes connections.
     pub async fn start(binary: PathBuf, dir: &Path) -> Nats {
-        let mut nats = Nats { binary, port: free_port(), store: dir.join("jetstream"), child: None };
+        let (port, monitor_port) = (free_port(), free_port());
+        let mut nats = Nats { binary, port, monitor_port, store: dir.join("jetstream"), child: None };
         nats.restart().await;
         nats
     }
@@ -67,7 +72,8 @@ impl Nats {
     pub async fn restart(&mut self) {
         self.child = None;
         let child = Command::new(&self.binary)
-            .args(["-js", "-a", "127.0.0.1", "-p", &self.port.to_string(), "-sd"])
+            .args(["-js", "-a", "127.0.0.1", "-p", &self.port.to_string(), "-m", &self.monitor_port.to_string()])
+            .arg("-sd")
             .arg(&self.store)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -81,6 +87,24 @@ impl Nats {
             }
         })
         .await;
+    }
+}
+
+impl Nats {
+    /// The subjects client `name` is subscribed to now, from the monitoring endpoint.
+    pub async fn subscriptions(&self, name: &str) -> Vec<String> {
+        // HTTP/1.0: the answer comes whole, not chunked, and ends with the connection.
+        let mut socket = tokio::net::TcpStream::connect(("127.0.0.1", self.monitor_port)).await.expect("monitoring");
+        socket.write_all(b"GET /connz?subs=detail HTTP/1.0\r\n\r\n").await.unwrap();
+        let mut answer = String::new();
+        within("the monitoring answer", socket.read_to_string(&mut answer)).await.unwrap();
+        let (head, body) = answer.split_once("\r\n\r\n").expect("an HTTP answer");
+        assert!(head.starts_with("HTTP/1.0 200") || head.starts_with("HTTP/1.1 200"), "{head}");
+        let connz: serde_json::Value = serde_json::from_str(body).expect("/connz is JSON");
+        let connections = connz["connections"].as_array().expect("a list of connections");
+        let client = connections.iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no client {name}"));
+        let subscriptions = client["subscriptions_list_detail"].as_array().into_iter().flatten();
+        subscriptions.map(|s| s["subject"].as_str().expect("a subject").to_owned()).collect()
     }
 }
 

@@ -29,13 +29,7 @@ pub async fn run(cluster: Arc<Cluster>) {
 
 async fn watch(cluster: &Arc<Cluster>) -> Result<(), String> {
     // Rooms deleted while this node could not watch: those the bucket no longer has.
-    let mut keys = cluster.kv.keys().await.map_err(|e| e.to_string())?;
-    let mut present = HashSet::new();
-    while let Some(key) = keys.next().await {
-        if let Some(BucketKey::Room(room)) = parse_bucket_key(&key.map_err(|e| e.to_string())?) {
-            present.insert(room);
-        }
-    }
+    let present = bucket_rooms(cluster).await?;
     for room in cluster.rooms.all() {
         if room.is_clustered() && !present.contains(room.name()) {
             cluster.rooms.remove(room.name());
@@ -64,6 +58,20 @@ async fn watch(cluster: &Arc<Cluster>) -> Result<(), String> {
         }
     }
     Err("the watch ended".to_owned())
+}
+
+/// The rooms the bucket has now. The listing's consumer goes with it: kept, its subscription
+/// would go on taking the server's idle heartbeats, unread, each holding a 32 KB chunk of the
+/// client's read buffer (0.4 MB a minute, found by the soak).
+async fn bucket_rooms(cluster: &Cluster) -> Result<HashSet<String>, String> {
+    let mut keys = cluster.kv.keys().await.map_err(|e| e.to_string())?;
+    let mut present = HashSet::new();
+    while let Some(key) = keys.next().await {
+        if let Some(BucketKey::Room(room)) = parse_bucket_key(&key.map_err(|e| e.to_string())?) {
+            present.insert(room);
+        }
+    }
+    Ok(present)
 }
 
 /// How often every room is reconciled with its latest roster, changed or not.
