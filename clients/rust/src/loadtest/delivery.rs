@@ -1,7 +1,7 @@
 //! Delivery accounting: what the receivers share (when each frame was sent, who has finished,
 //! the errors), and each receiver's tally of what came, with its latency on this process's clock.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, RwLock};
 
@@ -17,8 +17,62 @@ const PROGRESS_STEP: u64 = 32;
 /// Distinct error messages kept in the report.
 const MAX_ERRORS: usize = 100;
 
-/// When each frame of one publisher was sent, by frame number.
-pub(super) type SendLog = RwLock<Vec<Instant>>;
+/// Send times a publisher's log keeps: its latest frames only, so that a long run (a soak) holds
+/// the generator's memory flat. 4 096 frames are 136 s at 30 frames/s; a frame that arrives later
+/// than that is an error, not a latency.
+const SEND_WINDOW: usize = 4096;
+
+/// When each of one publisher's latest frames was sent, and how many it has sent in all.
+#[derive(Debug, Default)]
+pub(super) struct SendLog {
+    /// Frames sent in all.
+    sent: u64,
+    /// The send times of frames `sent - recent.len()` to `sent - 1`.
+    recent: VecDeque<Instant>,
+}
+
+/// When frame `number` was sent, as far as its log knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum SentAt {
+    At(Instant),
+    /// Not (yet) sent.
+    Never,
+    /// Sent, but so long ago that its time is no longer kept.
+    Forgotten,
+}
+
+impl SendLog {
+    pub(super) fn push(&mut self, at: Instant) {
+        if self.recent.len() == SEND_WINDOW {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(at);
+        self.sent += 1;
+    }
+
+    /// Takes back the latest frame (its send failed).
+    pub(super) fn pop(&mut self) {
+        if self.recent.pop_back().is_some() {
+            self.sent -= 1;
+        }
+    }
+
+    pub(super) fn sent(&self) -> u64 {
+        self.sent
+    }
+
+    pub(super) fn get(&self, number: u32) -> SentAt {
+        let number = u64::from(number);
+        let first = self.sent - self.recent.len() as u64;
+        if number >= self.sent {
+            SentAt::Never
+        } else if number < first {
+            SentAt::Forgotten
+        } else {
+            SentAt::At(self.recent[(number - first) as usize])
+        }
+    }
+}
 
 #[derive(Debug, Default)]
 pub(super) struct Errors {
@@ -40,7 +94,7 @@ impl Errors {
 #[derive(Debug)]
 pub(super) struct Shared {
     /// Per room, per participant index.
-    pub(super) logs: Vec<Vec<Arc<SendLog>>>,
+    pub(super) logs: Vec<Vec<Arc<RwLock<SendLog>>>>,
     /// Publishers that have finished.
     pub(super) finished: AtomicUsize,
     pub(super) publishers: usize,
@@ -71,7 +125,7 @@ impl Shared {
             .iter()
             .enumerate()
             .filter(|(i, _)| Some(*i) != own)
-            .map(|(_, log)| log.read().unwrap_or_else(|e| e.into_inner()).len() as u64)
+            .map(|(_, log)| log.read().unwrap_or_else(|e| e.into_inner()).sent())
             .sum()
     }
 }
@@ -182,10 +236,18 @@ impl<'a> Receipts<'a> {
     pub(super) fn deliver(&mut self, stream: u32, number: u32, now: Instant) -> bool {
         let Some(&p) = self.names.get(&stream) else { return false };
         let Some(log) = self.shared.logs[self.room].get(p) else { return false };
-        let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(number as usize).copied();
-        let Some(sent) = sent else {
-            self.shared.errors.push(format!("{}: frame {number} of {p} was never sent", self.who));
-            return false;
+        let sent = log.read().unwrap_or_else(|e| e.into_inner()).get(number);
+        let sent = match sent {
+            SentAt::At(sent) => sent,
+            SentAt::Never => {
+                self.shared.errors.push(format!("{}: frame {number} of {p} was never sent", self.who));
+                return false;
+            }
+            SentAt::Forgotten => {
+                let late = format!("more than {SEND_WINDOW} frames after it was sent");
+                self.shared.errors.push(format!("{}: frame {number} of {p} came {late}", self.who));
+                return false;
+            }
         };
         let us = now.saturating_duration_since(sent).as_micros().max(1);
         let tally = &mut self.tally;
@@ -219,5 +281,24 @@ mod tests {
     pub(super) fn names_round_trip() {
         assert_eq!(participant_index(&participant_name(17)), Some(17));
         assert_eq!(participant_index("ada"), None);
+    }
+
+    #[test]
+    fn send_log_keeps_the_latest_window_and_the_count() {
+        let start = Instant::now();
+        let at = |i: u64| start + std::time::Duration::from_millis(i);
+        let mut log = SendLog::default();
+        for i in 0..(SEND_WINDOW as u64 + 10) {
+            log.push(at(i));
+        }
+        assert_eq!(log.sent(), SEND_WINDOW as u64 + 10);
+        assert_eq!(log.recent.len(), SEND_WINDOW);
+        assert_eq!(log.get(9), SentAt::Forgotten);
+        assert_eq!(log.get(10), SentAt::At(at(10)));
+        assert_eq!(log.get(SEND_WINDOW as u32 + 9), SentAt::At(at(SEND_WINDOW as u64 + 9)));
+        assert_eq!(log.get(SEND_WINDOW as u32 + 10), SentAt::Never);
+        log.pop();
+        assert_eq!(log.sent(), SEND_WINDOW as u64 + 9);
+        assert_eq!(log.get(SEND_WINDOW as u32 + 9), SentAt::Never);
     }
 }

@@ -2,7 +2,7 @@
 //! and the report made from their tallies.
 
 use std::sync::Arc;
-use std::sync::Mutex;
+use std::sync::{Mutex, RwLock};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
@@ -32,7 +32,7 @@ pub async fn run(options: &LoadtestOptions, progress: Arc<LoadtestProgress>) -> 
     let rooms = create_rooms(options).await?;
     let shared = Arc::new(Shared {
         logs: (0..options.rooms)
-            .map(|_| (0..options.participants_per_room).map(|_| Arc::new(SendLog::default())).collect())
+            .map(|_| (0..options.participants_per_room).map(|_| Arc::new(RwLock::new(SendLog::default()))).collect())
             .collect(),
         finished: AtomicUsize::new(0),
         publishers: options.rooms * options.participants_per_room,
