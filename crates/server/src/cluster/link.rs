@@ -9,7 +9,7 @@ use bytes::Bytes;
 use futures_util::StreamExt;
 use tokio::sync::{mpsc, watch};
 
-use super::names::{key_subject, room_streams, stream_of_subject, stream_subject};
+use super::names::{key_subject, room_streams, stream_of_subject, stream_prefix};
 use super::records::{KeyRequest, RelayPayload, end_payload, relay_payload, split_relay_payload, to_bytes};
 use super::roster::RosterOp;
 use crate::metrics::{self, Metrics};
@@ -29,6 +29,8 @@ pub struct Outgoing {
 #[derive(Debug)]
 pub struct RoomLink {
     room: String,
+    /// The room's [`stream_prefix`], made once: the subject of every packet starts with it.
+    streams: String,
     outbox: mpsc::Sender<Outgoing>,
     roster: mpsc::UnboundedSender<RosterOp>,
     wanted: watch::Sender<bool>,
@@ -44,7 +46,8 @@ impl RoomLink {
         metrics: Arc<Metrics>,
     ) -> (RoomLink, watch::Receiver<bool>) {
         let (wanted, wanted_rx) = watch::channel(false);
-        (RoomLink { room: room.to_owned(), outbox, roster, wanted, metrics }, wanted_rx)
+        let streams = stream_prefix(room);
+        (RoomLink { room: room.to_owned(), streams, outbox, roster, wanted, metrics }, wanted_rx)
     }
 
     fn send(&self, subject: String, payload: Bytes) {
@@ -56,7 +59,7 @@ impl RoomLink {
 
 impl ClusterLink for RoomLink {
     fn publish(&self, stream: StreamId, seq: u64, data: &Bytes) {
-        self.send(stream_subject(&self.room, stream), relay_payload(seq, data));
+        self.send(format!("{}{stream}", self.streams), relay_payload(seq, data));
     }
 
     fn request_key(&self, stream: StreamId, origin: &str) {
@@ -65,7 +68,7 @@ impl ClusterLink for RoomLink {
     }
 
     fn ended(&self, stream: StreamId, packets: u64) {
-        self.send(stream_subject(&self.room, stream), end_payload(packets));
+        self.send(format!("{}{stream}", self.streams), end_payload(packets));
     }
 
     fn released(&self, stream: StreamId) {

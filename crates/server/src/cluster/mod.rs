@@ -127,6 +127,9 @@ impl Cluster {
             .name(format!("facecast {node}"))
             .connection_timeout(Duration::from_secs(5))
             .max_reconnects(None)
+            // A node's own packets and heartbeats would come back to its own subscriptions, to be
+            // dropped there: a third of the traffic in meetings spread over three nodes.
+            .no_echo()
             .event_callback(move |event| {
                 let tx = events_tx.clone();
                 async move {

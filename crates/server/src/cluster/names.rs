@@ -26,17 +26,17 @@ pub fn room_from_token(token: &str) -> Option<String> {
     facecast_protocol::is_valid_name(&name).then_some(name)
 }
 
-/// The subject one stream's packets go to.
-pub fn stream_subject(room: &str, stream: StreamId) -> String {
-    format!("{PREFIX}.room.{}.stream.{stream}", room_token(room))
+/// What the subject of each of a room's streams starts with; the stream's id follows.
+pub fn stream_prefix(room: &str) -> String {
+    format!("{PREFIX}.room.{}.stream.", room_token(room))
 }
 
 /// The subjects of every stream of a room (one subscription per room).
 pub fn room_streams(room: &str) -> String {
-    format!("{PREFIX}.room.{}.stream.*", room_token(room))
+    format!("{}*", stream_prefix(room))
 }
 
-/// The stream of a [`stream_subject`].
+/// The stream of a subject made by [`stream_prefix`] and an id.
 pub fn stream_of_subject(subject: &str) -> Option<StreamId> {
     let (_, last) = subject.rsplit_once('.')?;
     if last.starts_with('0') || last.starts_with('+') {
@@ -105,9 +105,9 @@ mod tests {
 
     #[test]
     fn subjects_and_keys_parse_back() {
-        assert_eq!(stream_subject("a.b", 7), "facecast.v1.room.612e62.stream.7");
+        assert_eq!(stream_prefix("a.b") + "7", "facecast.v1.room.612e62.stream.7");
         assert_eq!(room_streams("a.b"), "facecast.v1.room.612e62.stream.*");
-        assert_eq!(stream_of_subject(&stream_subject("a.b", 4_000_000_000)), Some(4_000_000_000));
+        assert_eq!(stream_of_subject(&(stream_prefix("a.b") + "4000000000")), Some(4_000_000_000));
         for bad in ["facecast.v1.room.61.stream.0", "x.07", "x.+7", "x.-1", "x.4294967296", "x.", "x"] {
             assert_eq!(stream_of_subject(bad), None, "{bad}");
         }
