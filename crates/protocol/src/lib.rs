@@ -14,6 +14,7 @@
 //! - data frames, binary: a stream tag (LEB128) and a packet ([`data_frame`],
 //!   [`split_data_frame`]), or tag 0 and an image ([`ImageHeader`], [`image_frame`],
 //!   [`parse_data_frame`]).
+//! - [`fuzz_checks`], the one public module: the properties the `protocol_*` fuzz targets check.
 //!
 //! **Invariant:** no I/O and no tokio: values in, bytes or text out, like `fap-codec`.
 //!
@@ -34,6 +35,8 @@ mod control;
 mod data;
 mod http;
 mod view;
+
+pub mod fuzz_checks;
 
 pub use close::{
     CLOSE_GOING_AWAY, CLOSE_INTERNAL, CLOSE_NORMAL, CLOSE_POLICY, CLOSE_TOO_BIG, CLOSE_TRY_AGAIN_LATER,

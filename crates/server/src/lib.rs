@@ -15,7 +15,8 @@
 //! # Layout
 //! The modules are private; what other crates use (the CLI, the tests, the benches) is the
 //! `pub use` list below: [`Server`] and its [`Config`], the demo clips, the recording reader, the
-//! renderer for benches, and the room registry the tests look into.
+//! renderer for benches, and the room registry the tests look into. One module is public beside
+//! it, [`fuzz_checks`]: the property the `cluster_message` fuzz target checks.
 //! - `config`: [`Config`] and [`Limits`], everything an operator sets, read from JSON.
 //! - `server`: [`Server`]: bind, the accept loop with its total and per-IP connection caps, run
 //!   until a signal, and wait for the sockets at shutdown.
@@ -56,6 +57,7 @@
 mod arkit_table;
 mod auth;
 mod cluster;
+pub mod fuzz_checks;
 mod config;
 mod demo;
 mod faces;

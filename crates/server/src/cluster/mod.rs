@@ -16,8 +16,8 @@
 mod link;
 mod liveness;
 mod mirror;
-mod names;
-mod records;
+pub(crate) mod names;
+pub(crate) mod records;
 mod roster;
 
 use std::collections::{HashMap, HashSet};
