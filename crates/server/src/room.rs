@@ -892,7 +892,7 @@ impl Room {
         }
     }
 
-    /// Asks again for the key packets asked for more than [`KEY_REQUEST_RETRY`] ago that have
+    /// Asks again for the key packets asked for more than `KEY_REQUEST_RETRY` ago that have
     /// not come (a request or its answer lost), if the room has receivers.
     pub fn retry_remote_keys(&self) {
         let mut s = self.lock();
