@@ -15,7 +15,7 @@ use facecast_server::Clip;
 use fap_codec::{FapFrame, FrameRate};
 
 mod common;
-use common::nats::{Nats, Node, nats_or_skip, start_node};
+use common::nats::{Nats, Node, nats_or_skip, start_node, start_node_with};
 use common::within;
 
 const FPS: FrameRate = FrameRate::per_second(25);
@@ -361,17 +361,19 @@ impl Seen {
     }
 }
 
-/// Each node keeps one consumer of the rooms bucket, its watch, and no more: a consumer kept
-/// unread goes on taking the server's heartbeats, and the node's memory grows with them (the
-/// soak found that, 0.4 MB a minute). A consumer's messages come to an inbox of its own.
+/// A node's NATS traffic is what it needs and no more. It keeps one consumer of the rooms
+/// bucket, its watch: a consumer kept unread goes on taking the server's heartbeats, and the
+/// node's memory grows with them (the soak found that, 0.4 MB a minute). And NATS does not echo
+/// its own packets back to it, though it has receivers in their room.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn each_node_keeps_one_consumer_of_the_rooms_bucket() {
+async fn a_node_takes_from_nats_only_what_it_needs() {
     let Some(binary) = nats_or_skip("cluster") else { return };
-    let dir = temp_dir("consumers");
+    let dir = temp_dir("needs");
     let nats = Nats::start(binary, &dir).await;
     let a = start_node(&nats, "a", &dir, CONFIG).await;
-    let b = start_node(&nats, "b", &dir, CONFIG).await;
-    create_room(&a.url, Some("watched"), false).await.unwrap();
+    // One thread is enough for a node (`--threads`, for nodes that share a machine).
+    let b = start_node_with(&nats, "b", &dir, CONFIG, &["--threads", "1"]).await;
+    let room = create_room(&a.url, Some("watched"), false).await.unwrap();
     // Both nodes are watching now: B lists A's room.
     until_listed(&b, "watched").await;
     for node in ["a", "b"] {
@@ -380,4 +382,28 @@ async fn each_node_keeps_one_consumer_of_the_rooms_bucket() {
         let consumers = subjects.iter().filter(|s| s.starts_with("_INBOX.") && !s.ends_with(".*")).count();
         assert_eq!(consumers, 1, "node {node}: one consumer (the watch), nothing left over: {subjects:?}");
     }
+    // Ada publishes on A, with a viewer on each node.
+    let mut ada = ParticipantClient::connect(&a.url, "watched", "ada", &room.token, None, FPS).await.unwrap();
+    let ada_id = own_stream(&ada);
+    let mut on_a = ViewerClient::connect(&a.url, "watched", None).await.unwrap();
+    let mut on_b = ViewerClient::connect(&b.url, "watched", None).await.unwrap();
+    let frames: Vec<FapFrame> = (0..30).map(|n| Clip::Smiler.frame(n)).collect();
+    for f in &frames {
+        ada.send_frame(f).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    for viewer in [&mut on_a, &mut on_b] {
+        within("the last frame", async {
+            while next_frame(viewer, ada_id).await.expect("the viewer goes on").0.number < 29 {}
+        })
+        .await;
+    }
+    let heard = |metrics: &str| -> u64 {
+        let line = metrics.lines().find(|l| l.starts_with("facecast_cluster_messages_in_total "));
+        line.and_then(|l| l.rsplit(' ').next()?.parse().ok()).expect("the counter")
+    };
+    let (_, metrics_a) = request(&a.url, "GET", "/metrics", "").await.unwrap();
+    let (_, metrics_b) = request(&b.url, "GET", "/metrics", "").await.unwrap();
+    assert!(heard(&metrics_b) >= 1, "B hears ada's packets from NATS");
+    assert_eq!(heard(&metrics_a), 0, "A hears none of its own");
 }

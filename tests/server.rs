@@ -652,7 +652,8 @@ async fn a_looping_publish_keeps_numbers_rising() {
     server.stop().await;
 }
 
-/// `serve --config` names the file and the field when the configuration is wrong.
+/// `serve --config` names the file and the field when the configuration is wrong; `--threads 0`
+/// is refused too.
 #[test]
 fn serve_refuses_a_bad_configuration_naming_the_file() {
     let dir = temp_dir("config");
@@ -662,4 +663,8 @@ fn serve_refuses_a_bad_configuration_naming_the_file() {
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.starts_with(&format!("{}: unknown field `max_fsp`", path.display())), "{stderr}");
+    let o = facecast().args(["serve", "--threads", "0"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("invalid value '0' for '--threads <N>'"), "{stderr}");
 }

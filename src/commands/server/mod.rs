@@ -9,8 +9,15 @@ pub mod view;
 
 /// A multi-threaded tokio runtime for one command.
 fn runtime() -> Result<tokio::runtime::Runtime, String> {
-    tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| format!("cannot start the async runtime: {e}"))
+    runtime_with(None)
+}
+
+/// The same with `threads` worker threads (`None`: tokio's default, one per core, or
+/// `TOKIO_WORKER_THREADS`).
+fn runtime_with(threads: Option<std::num::NonZeroUsize>) -> Result<tokio::runtime::Runtime, String> {
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    if let Some(threads) = threads {
+        builder.worker_threads(threads.get());
+    }
+    builder.enable_all().build().map_err(|e| format!("cannot start the async runtime: {e}"))
 }

@@ -38,6 +38,10 @@ pub struct ServeArgs {
     /// --nats or the configuration file's cluster.
     #[arg(long, value_name = "NAME")]
     node: Option<String>,
+    /// The threads that run sockets and rooms (default: one per core). Nodes that share a
+    /// machine may each take a share of its cores (docs/cluster.md).
+    #[arg(long, value_name = "N")]
+    threads: Option<std::num::NonZeroUsize>,
     /// A JSON configuration file: bind, demo, allowed_origins, admin_token, models, record_dir,
     /// limits, cluster (docs/protocol.md and docs/cluster.md list the fields). Command-line
     /// options override it.
@@ -104,7 +108,7 @@ pub fn run(args: ServeArgs) -> Result<ExitCode, String> {
     let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
     let record_dir = config.record_dir.clone();
     let nats = config.cluster.as_ref().map(|c| c.nats.join(","));
-    let runtime = super::runtime()?;
+    let runtime = super::runtime_with(args.threads)?;
     runtime.block_on(async move {
         let server = Server::bind_with_faces(config, faces).await.map_err(|e| e.to_string())?;
         let addr = server.local_addr();
