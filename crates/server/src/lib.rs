@@ -57,11 +57,11 @@
 mod arkit_table;
 mod auth;
 mod cluster;
-pub mod fuzz_checks;
 mod config;
 mod demo;
 mod faces;
 mod fap_table;
+pub mod fuzz_checks;
 mod hex;
 mod http;
 mod ingest;

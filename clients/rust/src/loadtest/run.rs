@@ -2,8 +2,8 @@
 //! and the report made from their tallies.
 
 use std::sync::Arc;
-use std::sync::{Mutex, RwLock};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, RwLock};
 use std::time::Duration;
 
 use hdrhistogram::Histogram;
