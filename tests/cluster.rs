@@ -372,7 +372,7 @@ async fn a_node_takes_from_nats_only_what_it_needs() {
     let nats = Nats::start(binary, &dir).await;
     let a = start_node(&nats, "a", &dir, CONFIG).await;
     // One thread is enough for a node (`--threads`, for nodes that share a machine).
-    let b = start_node_with(&nats, "b", &dir, CONFIG, &["--threads", "1"]).await;
+    let b = start_node_with(&nats, "b", &dir, CONFIG, &["--no-demo", "--threads", "1"]).await;
     let room = create_room(&a.url, Some("watched"), false).await.unwrap();
     // Both nodes are watching now: B lists A's room.
     until_listed(&b, "watched").await;
@@ -406,4 +406,44 @@ async fn a_node_takes_from_nats_only_what_it_needs() {
     let (_, metrics_b) = request(&b.url, "GET", "/metrics", "").await.unwrap();
     assert!(heard(&metrics_b) >= 1, "B hears ada's packets from NATS");
     assert_eq!(heard(&metrics_a), 0, "A hears none of its own");
+}
+
+/// The demo room of a cluster: the first node plays its three participants. When that node is
+/// killed, they leave, and another node takes them over: a viewer there sees them join again
+/// and play.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_node_takes_the_demo_over_from_a_dead_one() {
+    let Some(binary) = nats_or_skip("cluster") else { return };
+    let dir = temp_dir("demo");
+    let nats = Nats::start(binary, &dir).await;
+    let mut a = start_node_with(&nats, "a", &dir, CONFIG, &[]).await;
+    let b = start_node_with(&nats, "b", &dir, CONFIG, &[]).await;
+    until_listed(&b, "demo").await;
+    let mut viewer = ViewerClient::connect(&b.url, "demo", None).await.unwrap();
+    let Event::Room { streams, .. } = &viewer.joined else { panic!("{:?}", viewer.joined) };
+    let mut names: Vec<&str> = streams.iter().map(|s| s.name.as_str()).collect();
+    names.sort_unstable();
+    assert_eq!(names, ["ada", "ben", "cleo"], "A plays all three, B none");
+    let first: Vec<u32> = streams.iter().map(|s| s.stream).collect();
+    a.child.0.kill().unwrap();
+    // They leave, join again from B, and play there.
+    let mut left = 0;
+    let mut again: HashMap<u32, String> = HashMap::new();
+    let mut playing: HashMap<u32, u32> = HashMap::new();
+    within("the demo plays again on B", async {
+        while left < 3 || again.len() < 3 || playing.len() < 3 || playing.values().any(|n| *n < 5) {
+            match viewer.next_event().await.expect("B's viewer goes on") {
+                Event::Left { stream, .. } if first.contains(&stream) => left += 1,
+                Event::Joined(info) => {
+                    again.insert(info.stream, info.name);
+                }
+                Event::Frame { stream, .. } if again.contains_key(&stream) => *playing.entry(stream).or_default() += 1,
+                _ => {}
+            }
+        }
+    })
+    .await;
+    let mut names: Vec<&str> = again.values().map(String::as_str).collect();
+    names.sort_unstable();
+    assert_eq!(names, ["ada", "ben", "cleo"]);
 }

@@ -118,16 +118,17 @@ pub struct Node {
 /// Starts node `name` on a free port, joined to `nats`, with `config` (JSON: the cluster's
 /// timing and any limits) written beside it.
 pub async fn start_node(nats: &Nats, name: &str, dir: &Path, config: &str) -> Node {
-    start_node_with(nats, name, dir, config, &[]).await
+    start_node_with(nats, name, dir, config, &["--no-demo"]).await
 }
 
-/// The same, with more `facecast serve` arguments.
+/// The same, with these `facecast serve` arguments added (and the demo room on unless they say
+/// `--no-demo`).
 pub async fn start_node_with(nats: &Nats, name: &str, dir: &Path, config: &str, more: &[&str]) -> Node {
     let path = dir.join(format!("{name}.json"));
     // The file must be valid alone: it names the server too (`--nats` says it again).
     std::fs::write(&path, config.replace(r#""nats": []"#, &format!(r#""nats": ["{}"]"#, nats.url()))).unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_facecast"))
-        .args(["serve", "--bind", "127.0.0.1:0", "--no-demo", "--nats", &nats.url(), "--node", name, "--config"])
+        .args(["serve", "--bind", "127.0.0.1:0", "--nats", &nats.url(), "--node", name, "--config"])
         .arg(&path)
         .args(more)
         .stdout(Stdio::piped())

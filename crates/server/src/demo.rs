@@ -6,11 +6,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use fap_codec::{Expression, FapFrame, FrameRate, Viseme};
+use tokio::task::JoinHandle;
 
 use crate::auth::Token;
 use crate::cluster::Cluster;
 use crate::ingest::fap_limit;
-use crate::room::{JoinError, Publisher, frame_interval};
+use crate::room::{JoinError, Publisher, Room, frame_interval};
 use crate::rooms::{CreateError, Rooms};
 use crate::shutdown::Shutdown;
 
@@ -127,8 +128,10 @@ pub fn open(rooms: &Rooms, model: &str, shutdown: Shutdown) -> Result<Token, Cre
 }
 
 /// Opens the demo room of a cluster: the first node to start makes it and plays its
-/// participants; a node that finds them playing elsewhere plays nothing. The join token, if this
-/// node made the room.
+/// participants; a node that finds them playing elsewhere plays nothing, but tries again every
+/// [`DEMO_TAKEOVER_PERIOD`], so that when the node that plays them dies (and its members are
+/// taken off the roster) one of the others takes them over. The join token, if this node made
+/// the room.
 pub async fn open_clustered(
     cluster: &Arc<Cluster>,
     rooms: &Rooms,
@@ -154,16 +157,60 @@ pub async fn open_clustered(
         }
         Err(e) => return Err(e),
     };
-    for (name, clip) in DEMO_PARTICIPANTS {
-        match cluster.join_participant(&room, name, model).await {
+    let mut playing: Vec<Option<JoinHandle<()>>> = DEMO_PARTICIPANTS.iter().map(|_| None).collect();
+    play_the_free(cluster, &room, model, &shutdown, &mut playing, true).await;
+    tokio::spawn(keep_playing(cluster.clone(), room, model.to_owned(), shutdown, playing));
+    Ok(token)
+}
+
+/// How often a clustered node tries again to play the demo participants nobody plays.
+pub const DEMO_TAKEOVER_PERIOD: Duration = Duration::from_secs(2);
+
+/// Joins each demo participant this node does not play; those another node plays stay there
+/// (the roster's compare-and-set gives each name to one node). Whether the room is still open.
+/// Other failures (NATS away) are warned of the `first` time, and tried again quietly.
+async fn play_the_free(
+    cluster: &Arc<Cluster>,
+    room: &Arc<Room>,
+    model: &str,
+    shutdown: &Shutdown,
+    playing: &mut [Option<JoinHandle<()>>],
+    first: bool,
+) -> bool {
+    for ((name, clip), task) in DEMO_PARTICIPANTS.into_iter().zip(playing.iter_mut()) {
+        if task.as_ref().is_some_and(|t| !t.is_finished()) {
+            continue;
+        }
+        match cluster.join_participant(room, name, model).await {
             Ok(participant) => {
-                tokio::spawn(play(participant.publisher, clip, shutdown.clone()));
+                tracing::info!(name, "demo participant plays on this node");
+                *task = Some(tokio::spawn(play(participant.publisher, clip, shutdown.clone())));
             }
             Err(JoinError::NameTaken { .. }) => tracing::debug!(name, "demo participant plays on another node"),
-            Err(e) => tracing::warn!("demo participant {name} does not play: {e}"),
+            Err(JoinError::Closed { .. }) => return false,
+            Err(e) if first => tracing::warn!("demo participant {name} does not play yet: {e}"),
+            Err(e) => tracing::debug!("demo participant {name} does not play yet: {e}"),
         }
     }
-    Ok(token)
+    true
+}
+
+async fn keep_playing(
+    cluster: Arc<Cluster>,
+    room: Arc<Room>,
+    model: String,
+    mut shutdown: Shutdown,
+    mut playing: Vec<Option<JoinHandle<()>>>,
+) {
+    loop {
+        tokio::select! {
+            _ = shutdown.recv() => return,
+            _ = tokio::time::sleep(DEMO_TAKEOVER_PERIOD) => {}
+        }
+        if !play_the_free(&cluster, &room, &model, &shutdown, &mut playing, false).await {
+            return;
+        }
+    }
 }
 
 async fn play(publisher: Publisher, clip: Clip, mut shutdown: Shutdown) {
