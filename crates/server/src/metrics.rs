@@ -68,6 +68,8 @@ pub struct Metrics {
     pub cluster_gaps: AtomicU64,
     /// Messages from NATS that were not what their subject promised.
     pub cluster_bad_messages: AtomicU64,
+    /// Packets of streams not known yet that could not be kept until their stream came.
+    pub cluster_early_dropped: AtomicU64,
     /// Key packets this node asked other nodes for.
     pub cluster_key_requests_sent: AtomicU64,
     /// Key packet requests other nodes sent to this one.
@@ -94,7 +96,7 @@ impl Metrics {
     pub fn render(&self, rooms: usize, queue_high_water: usize, live_dropped: u64) -> String {
         let total = self.packets_dropped_by_departed.load(Ordering::Relaxed) + live_dropped;
         let dropped = AtomicU64::new(self.packets_dropped_exported.fetch_max(total, Ordering::Relaxed).max(total));
-        let rows: [(&str, &str, &str, &AtomicU64); 30] = [
+        let rows: [(&str, &str, &str, &AtomicU64); 31] = [
             ("connections_accepted_total", "counter", "TCP connections accepted", &self.connections_accepted),
             ("connections_refused_total", "counter", "TCP connections refused by a cap", &self.connections_refused),
             ("connections_open", "gauge", "TCP connections open", &self.connections_open),
@@ -138,6 +140,12 @@ impl Metrics {
             ),
             ("cluster_gaps_total", "counter", "remote packets held back after a gap", &self.cluster_gaps),
             ("cluster_bad_messages_total", "counter", "malformed messages from NATS", &self.cluster_bad_messages),
+            (
+                "cluster_early_dropped_total",
+                "counter",
+                "packets of streams not known yet, let go before their stream came",
+                &self.cluster_early_dropped,
+            ),
             (
                 "cluster_key_requests_sent_total",
                 "counter",

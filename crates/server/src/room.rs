@@ -923,7 +923,8 @@ impl Room {
     fn relay_locked(&self, s: &mut RoomState, stream_id: StreamId, seq: u64, data: Bytes) -> Relayed {
         let link = self.link.as_ref();
         let Some(stream) = s.streams.get_mut(&stream_id) else {
-            keep_early(&mut s.early, stream_id, seq, data);
+            let lost = keep_early(&mut s.early, stream_id, seq, data);
+            self.metrics.cluster_early_dropped.fetch_add(lost, std::sync::atomic::Ordering::Relaxed);
             return Relayed::Unknown;
         };
         let Some(remote) = &mut stream.remote else { return Relayed::Unknown };
@@ -1073,16 +1074,28 @@ impl Room {
 }
 
 /// Keeps a packet of a stream not (yet) known, within the bounds above.
-fn keep_early(early: &mut BTreeMap<StreamId, EarlyPackets>, stream: StreamId, seq: u64, data: Bytes) {
+/// Keeps a packet of a stream not known yet; how many packets were let go instead (this one,
+/// or those kept too long for streams that never came).
+fn keep_early(early: &mut BTreeMap<StreamId, EarlyPackets>, stream: StreamId, seq: u64, data: Bytes) -> u64 {
     let now = Instant::now();
-    early.retain(|_, e| now.duration_since(e.since) < EARLY_FOR);
+    let mut lost = 0;
+    early.retain(|_, e| {
+        let keep = now.duration_since(e.since) < EARLY_FOR;
+        if !keep {
+            lost += e.packets.len() as u64;
+        }
+        keep
+    });
     if !early.contains_key(&stream) && early.len() >= EARLY_STREAMS {
-        return;
+        return lost + 1;
     }
     let entry = early.entry(stream).or_insert_with(|| EarlyPackets { since: now, packets: Vec::new() });
     if entry.packets.len() < EARLY_PACKETS {
         entry.packets.push((seq, data));
+    } else {
+        lost += 1;
     }
+    lost
 }
 
 /// A participant's two halves.
@@ -1278,6 +1291,25 @@ mod tests {
         let items = take(viewer.queue()).await;
         let got = decode_all(&items, &mut WireDecoder::new());
         assert_eq!(got, vec![frame(0, 0), frame(1, 1), frame(5, 5)], "nothing decoded against a lost packet");
+    }
+
+    #[test]
+    fn early_packets_are_kept_within_bounds_and_what_is_let_go_is_counted() {
+        let mut early = BTreeMap::new();
+        let packet = Bytes::from_static(&[7, 0xfc]);
+        for stream in 1..=EARLY_STREAMS as StreamId {
+            assert_eq!(keep_early(&mut early, stream, 0, packet.clone()), 0);
+        }
+        assert_eq!(keep_early(&mut early, 99, 0, packet.clone()), 1, "a stream past the cap is let go");
+        for seq in 1..EARLY_PACKETS as u64 {
+            assert_eq!(keep_early(&mut early, 1, seq, packet.clone()), 0);
+        }
+        assert_eq!(keep_early(&mut early, 1, 999, packet.clone()), 1, "a packet past the cap is let go");
+        assert_eq!(early[&1].packets.len(), EARLY_PACKETS);
+        // Stream 2's one packet has been kept too long: it goes, counted, and 99 finds room.
+        early.get_mut(&2).unwrap().since -= EARLY_FOR;
+        assert_eq!(keep_early(&mut early, 99, 1, packet), 1);
+        assert!(!early.contains_key(&2) && early.contains_key(&99));
     }
 
     #[tokio::test]
