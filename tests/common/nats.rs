@@ -43,7 +43,7 @@ fn free_port() -> u16 {
 pub struct Nats {
     binary: PathBuf,
     pub port: u16,
-    /// Its HTTP monitoring port (`/jsz`).
+    /// Its HTTP monitoring port (`/connz`).
     pub monitor_port: u16,
     store: PathBuf,
     child: Option<Child>,
@@ -88,9 +88,7 @@ impl Nats {
         })
         .await;
     }
-}
 
-impl Nats {
     /// The subjects client `name` is subscribed to now, from the monitoring endpoint.
     pub async fn subscriptions(&self, name: &str) -> Vec<String> {
         // HTTP/1.0: the answer comes whole, not chunked, and ends with the connection.

@@ -1073,9 +1073,8 @@ impl Room {
     }
 }
 
-/// Keeps a packet of a stream not (yet) known, within the bounds above.
-/// Keeps a packet of a stream not known yet; how many packets were let go instead (this one,
-/// or those kept too long for streams that never came).
+/// Keeps a packet of a stream not known yet, within the bounds above; how many packets were let
+/// go instead (this one, or those kept too long for streams that never came).
 fn keep_early(early: &mut BTreeMap<StreamId, EarlyPackets>, stream: StreamId, seq: u64, data: Bytes) -> u64 {
     let now = Instant::now();
     let mut lost = 0;
